@@ -1,0 +1,156 @@
+"""Load-dependent joint friction laws (SPEC §4), chosen by name from a small registry.
+
+A law maps a joint's normal load N [N] and its relative rate along one free direction
+(sliding rate [m/s] or joint angle rate [rad/s]) to the generalised friction along that
+direction: a force [N] for sliding, a torque [N·m] for rotation, always opposing the rate.
+The reaction solver applies it as an action-reaction pair on the joint's two bodies; it knows
+nothing of the law beyond this contract, so new laws plug in without touching the solver.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ModelError
+
+__all__ = [
+    "LAWS",
+    "CoulombViscous",
+    "FrictionLaw",
+    "Stribeck",
+    "laws_from_model",
+    "make_law",
+    "sign",
+]
+
+
+def sign(v: np.ndarray, *, eps: float = 1e-9, v_r: float | None = None) -> np.ndarray:
+    """sgn with sgn(0) = 0 and |v| < eps counted as zero; or tanh(v / v_r) when v_r is given."""
+    if v_r is not None:
+        return np.tanh(v / v_r)
+    return np.where(np.abs(v) < eps, 0.0, np.sign(v))
+
+
+@dataclass(frozen=True)
+class FrictionLaw:
+    """Contract of a friction law.
+
+    Subclasses implement :meth:`__call__`: given ``load`` (N,) [N] and ``rate`` (N,) [m/s or
+    rad/s] return the generalised friction (N,) [N or N·m] along the rate's direction. The result
+    must oppose the rate (``friction * rate <= 0`` elementwise) so that the friction power is
+    never positive, be zero at zero load and zero rate, and be vectorised over samples.
+
+    Attributes
+    ----------
+    radius : float
+        Friction radius [m] for rotational joints; 1 for sliding joints (then the law is a force).
+    eps : float
+        Rates with |rate| < eps count as zero (round-off threshold) when the sign is exact.
+    v_r : float or None
+        Regularisation speed: the sign is replaced by tanh(rate / v_r) (forward simulation).
+    """
+
+    radius: float = 1.0
+    eps: float = 1e-9
+    v_r: float | None = None
+
+    def __call__(self, load: np.ndarray, rate: np.ndarray) -> np.ndarray:  # pragma: no cover
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class CoulombViscous(FrictionLaw):
+    """Coulomb + viscous (paper eqs. 17-21): f = -r (mu_c N sgn(rate) + mu_v r rate).
+
+    mu_c [-], mu_v [N·s/m]; r the friction radius (1 for a sliding joint).
+    """
+
+    mu_c: float = 0.12
+    mu_v: float = 0.02
+
+    def __call__(self, load, rate):
+        r = self.radius
+        return -r * (self.mu_c * load * sign(rate, eps=self.eps, v_r=self.v_r)
+                     + self.mu_v * r * rate)
+
+
+@dataclass(frozen=True)
+class Stribeck(FrictionLaw):
+    """Coulomb + viscous with a Stribeck rise of the static friction (SPEC §5 plant).
+
+    mu(rate) = mu_c + (mu_s - mu_c) exp(-(rate / v_s)²);
+    f = -r (mu(rate) N sgn(rate) + mu_v r rate); v_s in the rate's unit (m/s or rad/s).
+    """
+
+    mu_c: float = 0.132
+    mu_s: float = 0.1716
+    v_s: float = 0.005
+    mu_v: float = 0.02
+
+    def __call__(self, load, rate):
+        r = self.radius
+        mu = self.mu_c + (self.mu_s - self.mu_c) * np.exp(-((rate / self.v_s) ** 2))
+        return -r * (mu * load * sign(rate, eps=self.eps, v_r=self.v_r) + self.mu_v * r * rate)
+
+
+LAWS = {"coulomb_viscous": CoulombViscous, "stribeck": Stribeck}
+
+
+def make_law(joint, *, eps: float = 1e-9, v_r: float | None = None,
+             mu_scale: float = 1.0, stribeck_ratio: float | None = None,
+             v_s: float | None = None) -> FrictionLaw | None:
+    """The friction law of one joint from its model spec, with optional plant modifications.
+
+    Parameters
+    ----------
+    joint : Joint
+    eps, v_r : see :class:`FrictionLaw`.
+    mu_scale : float
+        Factor on the Coulomb coefficient (the SPEC §5 "true" plant uses 1.1).
+    stribeck_ratio, v_s : float, optional
+        Turn the law into :class:`Stribeck` with mu_s = ratio * mu_c and Stribeck speed v_s.
+    """
+    spec = joint.friction
+    if spec is None:
+        return None
+    radius = 1.0 if joint.type == "prismatic" else spec.radius
+    mu_c = spec.mu_c * mu_scale
+    law = spec.law
+    if stribeck_ratio is not None:
+        law = "stribeck"
+    if law not in LAWS:
+        raise ModelError(f"joint '{joint.name}': unknown friction law '{spec.law}' "
+                         f"(known: {', '.join(LAWS)})")
+    if law == "stribeck":
+        ratio = stribeck_ratio if stribeck_ratio is not None else (
+            (spec.mu_s / spec.mu_c) if (spec.mu_s and spec.mu_c) else 1.0)
+        return Stribeck(radius=radius, eps=eps, v_r=v_r, mu_c=mu_c, mu_s=ratio * mu_c,
+                        v_s=v_s or spec.v_s or 0.005, mu_v=spec.mu_v)
+    return CoulombViscous(radius=radius, eps=eps, v_r=v_r, mu_c=mu_c, mu_v=spec.mu_v)
+
+
+def laws_from_model(model, **kwargs) -> dict[str, FrictionLaw]:
+    """Every joint's law (joints without friction are left out); kwargs go to :func:`make_law`."""
+    out = {}
+    for j in model.joints:
+        law = make_law(j, **kwargs)
+        if law is not None:
+            out[j.name] = law
+    return out
+
+
+def screw_torque(joint, load: np.ndarray, rate: np.ndarray, *, eps: float = 1e-9) -> np.ndarray:
+    """Ball-screw friction torque (paper eq. 20a) [N·m] of a prismatic joint with a screw.
+
+    M = -R_c (mu_c N sgn(w_c) + mu_v R_c w_c), w_c = 2 pi v / lead the screw's spin [rad/s].
+    An internal torque pair about the axis between nut and screw, reported for motor sizing; it
+    does not enter the reaction equations. Zero for joints without a screw.
+    """
+    spec = joint.friction
+    if spec is None or spec.screw_radius is None:
+        return np.zeros_like(rate)
+    wc = 2.0 * np.pi * rate / spec.screw_lead
+    rc = spec.screw_radius
+    return -rc * (spec.mu_c * load * sign(wc, eps=eps) + spec.mu_v * rc * wc)

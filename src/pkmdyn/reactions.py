@@ -1,0 +1,528 @@
+"""Every joint's reaction wrench and the actuator forces, by free-body equilibrium of each member.
+
+The solver is generic: it knows joint types (universal, prismatic, spherical, weld, revolute),
+bodies and loads, never a particular mechanism. For each moving body b it writes the six
+Newton-Euler equations about the body's COM (base-frame components)::
+
+    sum_{j: child(j)=b} T(c_j - c_b) W_j - sum_{j: parent(j)=b} T(c_j - c_b) W_j
+        = [m a_c; I wd + w x I w] - [m g; 0] - W_ext,b
+
+with W_j = C_j lambda_j + a_j tau_j + f_j the whole wrench that joint j's parent exerts on its
+child at the joint centre c_j: constraint reaction (basis C_j), actuator force tau_j along the axis
+(actuated prismatic joints) and friction f_j. T(d) = [[I, 0], [d x, I]] moves a wrench.
+All samples are solved at once (batched LU); friction is iterated with the reactions (SPEC §4).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ConvergenceError, SingularityError
+from .friction import FrictionLaw, laws_from_model, screw_torque, sign
+from .kinematics import BodyMotion, cross, dot
+
+__all__ = [
+    "Layout",
+    "ReactionResult",
+    "body_wrenches",
+    "equilibrium_residual",
+    "joint_frames",
+    "layout",
+    "solve_reactions",
+]
+
+# number of constraint unknowns per joint type (not counting the actuator force)
+_NCON = {"universal": 4, "prismatic": 5, "spherical": 3, "weld": 6, "revolute": 5}
+
+
+def _perp_pair(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors completing ``axis`` to a right-handed orthonormal triad."""
+    h = np.array([1.0, 0.0, 0.0]) if abs(axis[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    t1 = np.cross(axis, h)
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(axis, t1)
+
+
+@dataclass(frozen=True)
+class _JointSlot:
+    index: int
+    name: str
+    type: str
+    parent: int  # -1 = ground
+    child: int
+    col: int  # first unknown column
+    ncol: int  # constraint unknowns (+1 if actuated)
+    actuator: int  # actuator index or -1
+    perp: tuple | None  # (t1, t2) perpendicular to axis, in the parent frame
+    nfric: int  # friction scalars
+    fcol: int  # first friction scalar
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Unknown and equation layout of a model, built once (see :func:`layout`)."""
+
+    slots: tuple[_JointSlot, ...]
+    n_unknowns: int
+    n_equations: int
+    actuators: tuple[str, ...]
+    n_friction: int
+    s_mode: dict = field(default_factory=dict)
+
+
+def layout(model) -> Layout:
+    """The unknown layout: joint by joint (model order) its constraint unknowns, then the
+    actuator force of an actuated joint. Cached with the frozen model."""
+    cache = model._index
+    if "layout" in cache:
+        return cache["layout"]
+    slots = []
+    col = 0
+    fcol = 0
+    act = []
+    s_mode = {}
+    for k, j in enumerate(model.joints):
+        ncol = _NCON[j.type] + (1 if j.actuated else 0)
+        perp = _perp_pair(np.asarray(j.axis)) if j.type in ("prismatic", "revolute") else None
+        nfric = 0
+        if j.friction is not None:
+            nfric = {"universal": 2, "prismatic": 1, "revolute": 1, "weld": 0,
+                     "spherical": 3 if j.friction.mode == "per_axis" else 1}[j.type]
+            s_mode[j.name] = j.friction.mode
+        slots.append(_JointSlot(k, j.name, j.type, model.body_index(j.parent),
+                                model.body_index(j.child), col, ncol,
+                                len(act) if j.actuated else -1, perp, nfric, fcol))
+        if j.actuated:
+            act.append(j.name)
+        col += ncol
+        fcol += nfric
+    neq = 6 * len(model.bodies)
+    if col != neq:
+        raise SingularityError(
+            f"model '{model.name}': {col} reaction unknowns for {neq} body equations; the "
+            "member-by-member system must be square (mechanism over- or under-constrained)"
+        )
+    lay = Layout(tuple(slots), col, neq, tuple(act), fcol, s_mode)
+    cache["layout"] = lay
+    return lay
+
+
+# ------------------------------------------------------------------------------------------
+# Per-sample geometry
+# ------------------------------------------------------------------------------------------
+def _skew(d: np.ndarray) -> np.ndarray:
+    S = np.zeros(d.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2] = -d[..., 2], d[..., 1]
+    S[..., 1, 0], S[..., 1, 2] = d[..., 2], -d[..., 0]
+    S[..., 2, 0], S[..., 2, 1] = -d[..., 1], d[..., 0]
+    return S
+
+
+@dataclass(frozen=True)
+class JointFrames:
+    """Per-sample joint geometry and relative motion (base frame), N samples, nj joints.
+
+    Attributes
+    ----------
+    centre : (N, nj, 3) joint centres [m].
+    basis : list of (N, 6, ncol) wrench bases (constraint columns, then the actuator column).
+    w_rel : (N, nj, 3) child-minus-parent angular velocity [rad/s].
+    v_rel : (N, nj, 3) child-minus-parent velocity of the points at the centre [m/s].
+    axes : list of (N, 3, n) friction directions (U: u1, u2; P, R: axis; S: see mode).
+    rates : list of (N, n) relative rates along those directions [rad/s or m/s].
+    """
+
+    centre: np.ndarray
+    basis: list
+    w_rel: np.ndarray
+    v_rel: np.ndarray
+    axes: list
+    rates: list
+    moment_dir: list  # True where the friction direction is a moment (rotation)
+
+
+def joint_frames(model, motion: BodyMotion, *, eps: float = 1e-9) -> JointFrames:
+    """Joint centres, wrench bases and relative rates of every joint from the body motion."""
+    lay = layout(model)
+    N = motion.R.shape[0]
+    nj = len(model.joints)
+    centre = np.zeros((N, nj, 3))
+    w_rel = np.zeros((N, nj, 3))
+    v_rel = np.zeros((N, nj, 3))
+    basis, axes, rates, mdir = [], [], [], []
+    eye = np.broadcast_to(np.eye(3), (N, 3, 3))
+
+    def body_frame(b):
+        if b < 0:
+            return eye, np.zeros((N, 3)), np.zeros((N, 3)), np.zeros((N, 3))
+        return motion.R[:, b], motion.r[:, b], motion.v[:, b], motion.w[:, b]
+
+    for s, j in zip(lay.slots, model.joints, strict=True):
+        Rp, rp, vp, wp = body_frame(s.parent)
+        Rc, rc, vc, wc = body_frame(s.child)
+        c = rp + Rp @ np.asarray(j.centre_parent)
+        centre[:, s.index] = c
+        wr = wc - wp
+        vr = (vc + cross(wc, c - rc)) - (vp + cross(wp, c - rp))
+        w_rel[:, s.index], v_rel[:, s.index] = wr, vr
+        B = np.zeros((N, 6, s.ncol))
+        if j.type == "universal":
+            u1 = Rp @ np.asarray(j.axis1)
+            u2 = Rc @ np.asarray(j.axis2)
+            n = cross(u1, u2)
+            n /= np.linalg.norm(n, axis=1, keepdims=True)
+            B[:, :3, :3] = eye
+            B[:, 3:, 3] = n
+            ax = np.stack([u1, u2], axis=2)
+            rt = np.einsum("ni,nik->nk", wr, ax)
+            is_m = True
+        elif j.type in ("prismatic", "revolute"):
+            e = Rp @ np.asarray(j.axis)
+            t1, t2 = (Rp @ t for t in s.perp)
+            if j.type == "prismatic":
+                B[:, :3, 0], B[:, :3, 1] = t1, t2
+                B[:, 3:, 2:5] = eye
+                rt = dot(vr, e)[:, None]
+                is_m = False
+            else:
+                B[:, :3, :3] = eye
+                B[:, 3:, 3], B[:, 3:, 4] = t1, t2
+                rt = dot(wr, e)[:, None]
+                is_m = True
+            if j.actuated:
+                B[:, :3, -1] = e
+            ax = e[:, :, None]
+        elif j.type == "spherical":
+            B[:, :3, :3] = eye
+            is_m = True
+            if j.friction is not None and j.friction.mode == "per_axis":
+                ax = np.array(eye)
+                rt = wr.copy()
+            else:
+                mag = np.linalg.norm(wr, axis=1)
+                unit = np.where(mag[:, None] < eps, 0.0, wr / np.where(mag < eps, 1.0, mag)[:, None])
+                ax = unit[:, :, None]
+                rt = mag[:, None]
+        else:  # weld
+            B[:, :, :] = np.eye(6)
+            ax = np.zeros((N, 3, 0))
+            rt = np.zeros((N, 0))
+            is_m = True
+        basis.append(B)
+        axes.append(ax)
+        rates.append(rt)
+        mdir.append(is_m)
+    return JointFrames(centre, basis, w_rel, v_rel, axes, rates, mdir)
+
+
+def body_wrenches(model, motion: BodyMotion, wrench_ext=None):
+    """COM positions and the right-hand side inertial - applied of every body.
+
+    Parameters
+    ----------
+    wrench_ext : ndarray (N, 6) or (6,), optional
+        External wrench on ``model.load_body`` at its frame origin, base frame [N, N·m].
+
+    Returns
+    -------
+    com : (N, nb, 3) [m]; inertial : (N, nb, 6) [N, N·m] (m a_c; I wd + w x I w about the COM);
+    applied : (N, nb, 6) gravity plus external, about the COM.
+    """
+    N, nb = motion.r.shape[:2]
+    com_local = np.array([b.com for b in model.bodies])
+    mass = np.array([b.mass for b in model.bodies])
+    I_local = np.array([b.inertia for b in model.bodies])
+    rho = np.einsum("nbij,bj->nbi", motion.R, com_local)
+    com = motion.r + rho
+    w, wd = motion.w, motion.wd
+    acc = motion.a + cross(wd, rho) + cross(w, cross(w, rho))
+    I = np.einsum("nbij,bjk,nblk->nbil", motion.R, I_local, motion.R)
+    Iw = np.einsum("nbij,nbj->nbi", I, w)
+    inertial = np.concatenate(
+        [mass[None, :, None] * acc, np.einsum("nbij,nbj->nbi", I, wd) + cross(w, Iw)], axis=2
+    )
+    applied = np.zeros((N, nb, 6))
+    applied[:, :, :3] = mass[None, :, None] * np.asarray(model.gravity)[None, None, :]
+    if wrench_ext is not None:
+        we = np.broadcast_to(np.asarray(wrench_ext, float), (N, 6))
+        k = model.body_index(model.load_body)
+        applied[:, k, :3] += we[:, :3]
+        applied[:, k, 3:] += we[:, 3:] + cross(motion.r[:, k] - com[:, k], we[:, :3])
+    return com, inertial, applied
+
+
+# ------------------------------------------------------------------------------------------
+# Assembly and solution
+# ------------------------------------------------------------------------------------------
+def _assemble(model, frames: JointFrames, com: np.ndarray):
+    """A (N, neq, nx) and the friction-direction columns D (N, neq, nf)."""
+    lay = layout(model)
+    N = com.shape[0]
+    A = np.zeros((N, lay.n_equations, lay.n_unknowns))
+    D = np.zeros((N, lay.n_equations, lay.n_friction))
+    for s in lay.slots:
+        B = frames.basis[s.index]
+        dirs = None
+        if s.nfric:
+            ax = frames.axes[s.index]
+            dirs = np.zeros((N, 6, s.nfric))
+            if frames.moment_dir[s.index]:
+                dirs[:, 3:] = ax
+            else:
+                dirs[:, :3] = ax
+        for b, sgn in ((s.child, 1.0), (s.parent, -1.0)):
+            if b < 0:
+                continue
+            S = _skew(frames.centre[:, s.index] - com[:, b])
+            rows = slice(6 * b, 6 * b + 6)
+            blk = B.copy()
+            blk[:, 3:] += S @ B[:, :3]
+            A[:, rows, s.col:s.col + s.ncol] = sgn * blk
+            if dirs is not None:
+                dblk = dirs.copy()
+                dblk[:, 3:] += S @ dirs[:, :3]
+                D[:, rows, s.fcol:s.fcol + s.nfric] = sgn * dblk
+    return A, D
+
+
+def _whole_wrenches(lay: Layout, frames: JointFrames, X: np.ndarray, s: np.ndarray):
+    """Whole joint wrenches (N, nj, 6) and their friction parts from unknowns X and scalars s."""
+    N = X.shape[0]
+    nj = len(lay.slots)
+    W = np.zeros((N, nj, 6))
+    Wf = np.zeros((N, nj, 6))
+    for sl in lay.slots:
+        W[:, sl.index] = np.einsum("nik,nk->ni", frames.basis[sl.index],
+                                   X[:, sl.col:sl.col + sl.ncol])
+        if sl.nfric:
+            f = np.einsum("nik,nk->ni", frames.axes[sl.index], s[:, sl.fcol:sl.fcol + sl.nfric])
+            if frames.moment_dir[sl.index]:
+                Wf[:, sl.index, 3:] = f
+            else:
+                Wf[:, sl.index, :3] = f
+    return W + Wf, Wf
+
+
+def _normal_load(model, lay: Layout, frames: JointFrames, W: np.ndarray) -> np.ndarray:
+    """Normal load (N, nj) [N] of every joint from its whole reaction (SPEC §4 options)."""
+    load = np.linalg.norm(W[:, :, :3], axis=2)
+    for sl, j in zip(lay.slots, model.joints, strict=True):
+        spec = j.friction
+        if spec is None or j.type != "prismatic":
+            continue
+        e = frames.axes[sl.index][:, :, 0]
+        F = W[:, sl.index, :3]
+        if spec.load == "transverse":
+            load[:, sl.index] = np.linalg.norm(F - dot(F, e)[:, None] * e, axis=1)
+        if spec.moment_spacing:
+            M = W[:, sl.index, 3:]
+            Mt = np.linalg.norm(M - dot(M, e)[:, None] * e, axis=1)
+            load[:, sl.index] += Mt / spec.moment_spacing
+    return load
+
+
+@dataclass(frozen=True)
+class ReactionResult:
+    """Actuator forces, joint reactions and friction for N samples.
+
+    Attributes
+    ----------
+    tau : ndarray (N, na)
+        Actuator forces [N] of ``actuators`` (P1-P3), positive pushing the platform away.
+    wrench : ndarray (N, nj, 6)
+        Whole wrench (force [N], moment [N·m]) that each joint's parent exerts on its child at
+        the joint centre, base frame: constraint reaction + friction (+ tau along the axis for
+        an actuated joint). Joint order is ``joints``.
+    friction : ndarray (N, nj, 6)
+        The friction part of ``wrench``.
+    load : ndarray (N, nj)
+        Normal load used by each joint's friction law [N] (from the previous iterate).
+    friction_power : ndarray (N, nj)
+        Power of each joint's friction on the mechanism [W] (<= 0).
+    drive_power : ndarray (N, na)
+        tau_i times the actuated joint's sliding rate [W].
+    screw_torque : ndarray (N, nj)
+        Ball-screw friction torque [N·m] (eq. 20a), zero for joints without a screw.
+    centre : ndarray (N, nj, 3)
+        Joint centres [m].
+    iterations : ndarray (N,) int
+        Solves until the actuator forces met the tolerance (1 = frictionless, no friction).
+    iterations_engineering : ndarray (N,) int
+        The same with the engineering tolerance of 1 N (the paper's "3rd iteration").
+    history : tuple of (tau, wrench)
+        Every iteration's actuator forces and whole wrenches (when requested); history[0] is
+        the frictionless solution.
+    """
+
+    tau: np.ndarray
+    wrench: np.ndarray
+    friction: np.ndarray
+    load: np.ndarray
+    friction_power: np.ndarray
+    drive_power: np.ndarray
+    screw_torque: np.ndarray
+    centre: np.ndarray
+    iterations: np.ndarray
+    iterations_engineering: np.ndarray
+    joints: tuple[str, ...]
+    actuators: tuple[str, ...]
+    history: tuple = ()
+
+    def joint(self, name: str) -> np.ndarray:
+        """Whole wrench (N, 6) of joint ``name``."""
+        return self.wrench[:, self.joints.index(name)]
+
+
+def solve_reactions(
+    model,
+    motion: BodyMotion,
+    *,
+    wrench_ext=None,
+    friction: bool = True,
+    laws: dict[str, FrictionLaw] | None = None,
+    rtol: float = 1e-12,
+    atol: float = 1e-9,
+    engineering_tol: float = 1.0,
+    max_iter: int = 100,
+    eps: float = 1e-9,
+    keep_history: bool = False,
+    t=None,
+) -> ReactionResult:
+    """Actuator forces and every joint's reaction for N samples, friction iterated to convergence.
+
+    Parameters
+    ----------
+    model : Model
+    motion : BodyMotion
+        Every body's motion (from the mechanism's kinematics), N samples.
+    wrench_ext : ndarray (N, 6) or (6,), optional
+        External wrench on the model's load body at its origin, base frame [N, N·m].
+    friction : bool
+        False gives the frictionless solution (one solve).
+    laws : dict joint name -> FrictionLaw, optional
+        Friction laws; default the model's own (Coulomb + viscous, exact sign).
+    rtol, atol : float
+        Convergence: every sample's largest actuator-force change below atol + rtol |tau| [N].
+    engineering_tol : float
+        Tolerance [N] for the reported engineering iteration count.
+    max_iter : int
+        Most solves before :class:`ConvergenceError`.
+    eps : float
+        Rates below eps [rad/s, m/s] count as zero in the sign function.
+    keep_history : bool
+        Keep every iteration's tau and wrenches.
+    t : ndarray (N,), optional
+        Sample times [s], only for error messages.
+
+    Raises
+    ------
+    SingularityError
+        The equilibrium system is singular at a sample.
+    ConvergenceError
+        The friction iteration did not converge (message names the worst sample and time).
+    """
+    lay = layout(model)
+    frames = joint_frames(model, motion, eps=eps)
+    com, inertial, applied = body_wrenches(model, motion, wrench_ext)
+    N = com.shape[0]
+    A, D = _assemble(model, frames, com)
+    rhs = (inertial - applied).reshape(N, -1)
+    use_friction = friction and lay.n_friction > 0
+    if laws is None and use_friction:
+        laws = laws_from_model(model, eps=eps)
+    cols = np.concatenate([rhs[:, :, None], D], axis=2) if use_friction else rhs[:, :, None]
+    try:
+        Y = np.linalg.solve(A, cols)
+    except np.linalg.LinAlgError:
+        cond = np.linalg.cond(A)
+        k = int(np.argmax(~np.isfinite(cond) | (cond > 1e14)))
+        where = f" (t = {t[k]:.6g} s)" if t is not None else ""
+        raise SingularityError(f"reaction system singular at sample {k}{where}") from None
+    Y0, Yd = Y[:, :, 0], Y[:, :, 1:]
+    act_cols = np.array([s.col + s.ncol - 1 for s in lay.slots if s.actuator >= 0], dtype=int)
+
+    s = np.zeros((N, lay.n_friction))
+    X = Y0
+    W, Wf = _whole_wrenches(lay, frames, X, s)
+    tau = X[:, act_cols]
+    history = [(tau, W)] if keep_history else []
+    iterations = np.ones(N, dtype=int)
+    iter_eng = np.ones(N, dtype=int)
+    load = _normal_load(model, lay, frames, W)
+    if use_friction:
+        done = np.zeros(N, bool)
+        done_eng = np.zeros(N, bool)
+        for it in range(2, max_iter + 1):
+            s = np.zeros((N, lay.n_friction))
+            for sl, j in zip(lay.slots, model.joints, strict=True):
+                if sl.nfric and j.name in laws:
+                    s[:, sl.fcol:sl.fcol + sl.nfric] = laws[j.name](
+                        load[:, sl.index, None], frames.rates[sl.index])
+            X = Y0 - np.einsum("nij,nj->ni", Yd, s)
+            tau_new = X[:, act_cols]
+            change = np.abs(tau_new - tau).max(axis=1)
+            tau = tau_new
+            W, Wf = _whole_wrenches(lay, frames, X, s)
+            if keep_history:
+                history.append((tau, W))
+            new_eng = ~done_eng & (change < engineering_tol)
+            iter_eng[new_eng] = it
+            done_eng |= new_eng
+            ok = change <= atol + rtol * np.abs(tau).max(axis=1)
+            new = ~done & ok
+            iterations[new] = it
+            done |= new
+            if done.all() and done_eng.all():
+                break
+            load = _normal_load(model, lay, frames, W)
+        if not done.all():
+            k = int(np.argmax(np.where(done, -np.inf, change)))
+            where = f" (t = {t[k]:.6g} s)" if t is not None else ""
+            raise ConvergenceError(
+                f"friction iteration did not converge at sample {k}{where}: actuator force "
+                f"change {change[k]:.3g} N after {max_iter} iterations "
+                f"(tolerance {atol:g} N + {rtol:g} |tau|); friction coefficients too large?"
+            )
+    # friction power and drive power
+    fpow = np.zeros((N, len(lay.slots)))
+    for sl in lay.slots:
+        if sl.nfric:
+            fpow[:, sl.index] = np.einsum("nk,nk->n", s[:, sl.fcol:sl.fcol + sl.nfric],
+                                          frames.rates[sl.index])
+    drive_power = np.zeros_like(tau)
+    screw = np.zeros((N, len(lay.slots)))
+    for sl, j in zip(lay.slots, model.joints, strict=True):
+        if sl.actuator >= 0:
+            drive_power[:, sl.actuator] = tau[:, sl.actuator] * frames.rates[sl.index][:, 0]
+        if j.type == "prismatic" and use_friction:
+            screw[:, sl.index] = screw_torque(j, load[:, sl.index], frames.rates[sl.index][:, 0],
+                                              eps=eps)
+    return ReactionResult(
+        tau=tau, wrench=W, friction=Wf, load=load, friction_power=fpow, drive_power=drive_power,
+        screw_torque=screw, centre=frames.centre, iterations=iterations,
+        iterations_engineering=iter_eng, joints=model.joint_names, actuators=lay.actuators,
+        history=tuple(history),
+    )
+
+
+def equilibrium_residual(model, motion: BodyMotion, result: ReactionResult, *,
+                         wrench_ext=None) -> np.ndarray:
+    """Residual (N, nb, 6) of every body's six Newton-Euler equations at a solution [N, N·m].
+
+    Computed from the reported whole wrenches alone (independent of how they were solved):
+    sum of joint wrenches on the body (moved to its COM) + applied - inertial.
+    """
+    com, inertial, applied = body_wrenches(model, motion, wrench_ext)
+    res = applied - inertial
+    for k, j in enumerate(model.joints):
+        W = result.wrench[:, k]
+        for name, sgn in ((j.child, 1.0), (j.parent, -1.0)):
+            b = model.body_index(name)
+            if b < 0:
+                continue
+            d = result.centre[:, k] - com[:, b]
+            res[:, b, :3] += sgn * W[:, :3]
+            res[:, b, 3:] += sgn * (W[:, 3:] + cross(d, W[:, :3]))
+    return res
