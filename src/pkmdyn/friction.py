@@ -59,6 +59,12 @@ class FrictionLaw:
     def __call__(self, load: np.ndarray, rate: np.ndarray) -> np.ndarray:  # pragma: no cover
         raise NotImplementedError
 
+    def _rate(self, rate: np.ndarray) -> np.ndarray:
+        """The rate with round-off (|rate| < eps) set to zero, for an exact sign."""
+        if self.v_r is not None:
+            return rate
+        return np.where(np.abs(rate) < self.eps, 0.0, rate)
+
 
 @dataclass(frozen=True)
 class CoulombViscous(FrictionLaw):
@@ -72,8 +78,10 @@ class CoulombViscous(FrictionLaw):
 
     def __call__(self, load, rate):
         r = self.radius
-        return -r * (self.mu_c * load * sign(rate, eps=self.eps, v_r=self.v_r)
-                     + self.mu_v * r * rate)
+        rate = self._rate(rate)
+        return -r * (
+            self.mu_c * load * sign(rate, eps=self.eps, v_r=self.v_r) + self.mu_v * r * rate
+        )
 
 
 @dataclass(frozen=True)
@@ -91,6 +99,7 @@ class Stribeck(FrictionLaw):
 
     def __call__(self, load, rate):
         r = self.radius
+        rate = self._rate(rate)
         mu = self.mu_c + (self.mu_s - self.mu_c) * np.exp(-((rate / self.v_s) ** 2))
         return -r * (mu * load * sign(rate, eps=self.eps, v_r=self.v_r) + self.mu_v * r * rate)
 
@@ -98,9 +107,15 @@ class Stribeck(FrictionLaw):
 LAWS = {"coulomb_viscous": CoulombViscous, "stribeck": Stribeck}
 
 
-def make_law(joint, *, eps: float = 1e-9, v_r: float | None = None,
-             mu_scale: float = 1.0, stribeck_ratio: float | None = None,
-             v_s: float | None = None) -> FrictionLaw | None:
+def make_law(
+    joint,
+    *,
+    eps: float = 1e-9,
+    v_r: float | None = None,
+    mu_scale: float = 1.0,
+    stribeck_ratio: float | None = None,
+    v_s: float | None = None,
+) -> FrictionLaw | None:
     """The friction law of one joint from its model spec, with optional plant modifications.
 
     Parameters
@@ -121,13 +136,24 @@ def make_law(joint, *, eps: float = 1e-9, v_r: float | None = None,
     if stribeck_ratio is not None:
         law = "stribeck"
     if law not in LAWS:
-        raise ModelError(f"joint '{joint.name}': unknown friction law '{spec.law}' "
-                         f"(known: {', '.join(LAWS)})")
+        raise ModelError(
+            f"joint '{joint.name}': unknown friction law '{spec.law}' (known: {', '.join(LAWS)})"
+        )
     if law == "stribeck":
-        ratio = stribeck_ratio if stribeck_ratio is not None else (
-            (spec.mu_s / spec.mu_c) if (spec.mu_s and spec.mu_c) else 1.0)
-        return Stribeck(radius=radius, eps=eps, v_r=v_r, mu_c=mu_c, mu_s=ratio * mu_c,
-                        v_s=v_s or spec.v_s or 0.005, mu_v=spec.mu_v)
+        ratio = (
+            stribeck_ratio
+            if stribeck_ratio is not None
+            else ((spec.mu_s / spec.mu_c) if (spec.mu_s and spec.mu_c) else 1.0)
+        )
+        return Stribeck(
+            radius=radius,
+            eps=eps,
+            v_r=v_r,
+            mu_c=mu_c,
+            mu_s=ratio * mu_c,
+            v_s=v_s or spec.v_s or 0.005,
+            mu_v=spec.mu_v,
+        )
     return CoulombViscous(radius=radius, eps=eps, v_r=v_r, mu_c=mu_c, mu_v=spec.mu_v)
 
 

@@ -8,8 +8,8 @@ Conventions (one place for all of pkmdyn)
 * The base frame O-XYZ is fixed; the body named ``"base"`` is the ground and is never a model body.
 * A body's frame is given by the mechanism's kinematics; its COM (m) and its inertia tensor about
   the COM (kg·m²) are expressed in that frame.
-* A joint connects a proximal ``parent`` to a distal ``child`` (the child is further from the base in
-  its limb). Its reaction is the wrench the parent exerts on the child through the joint, at the
+* A joint connects a proximal ``parent`` to a distal ``child`` (the child is further from the base
+  in its limb). Its reaction is the wrench the parent exerts on the child through the joint, at the
   joint centre, in base-frame components, N and N·m.
 """
 
@@ -173,7 +173,7 @@ def _frozen(a, shape=None) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Part:
-    """A mass element of a body (uniform rod, thin disc or point mass), in the body frame [m, kg]."""
+    """A mass element of a body (uniform rod, thin disc or point mass), body frame [m, kg]."""
 
     kind: str
     mass: float
@@ -341,7 +341,9 @@ def _part(p: _PartFile) -> Part:
         n = np.array(p.normal, float)
         n = n / np.linalg.norm(n)
         com = np.array(p.centre, float)
-        inertia = p.mass * p.radius**2 * (0.25 * (np.eye(3) - np.outer(n, n)) + 0.5 * np.outer(n, n))
+        inertia = (
+            p.mass * p.radius**2 * (0.25 * (np.eye(3) - np.outer(n, n)) + 0.5 * np.outer(n, n))
+        )
         geometry = {"centre": list(p.centre), "normal": list(p.normal), "radius": p.radius}
     else:
         com = np.array(p.position, float)
@@ -449,7 +451,9 @@ def _build(spec: _ModelFile, source: str) -> Model:
     names: dict[str, int] = {}
     for k, b in enumerate(spec.bodies):
         if b.name in names or b.name == GROUND:
-            raise ModelError(f"{source}: field 'bodies[{k}].name': duplicate or reserved '{b.name}'")
+            raise ModelError(
+                f"{source}: field 'bodies[{k}].name': duplicate or reserved '{b.name}'"
+            )
         names[b.name] = k
         if b.parts:
             parts = [_part(p) for p in b.parts]
@@ -486,8 +490,15 @@ def _build(spec: _ModelFile, source: str) -> Model:
         if j.friction is not None:
             f = j.friction
             fr = FrictionSpec(
-                law=f.law, mu_c=f.mu_c, mu_v=f.mu_v, radius=f.radius, mode=f.mode, load=f.load,
-                moment_spacing=f.moment_spacing, mu_s=f.mu_s, v_s=f.v_s,
+                law=f.law,
+                mu_c=f.mu_c,
+                mu_v=f.mu_v,
+                radius=f.radius,
+                mode=f.mode,
+                load=f.load,
+                moment_spacing=f.moment_spacing,
+                mu_s=f.mu_s,
+                v_s=f.v_s,
                 screw_radius=f.screw.radius if f.screw else None,
                 screw_lead=f.screw.lead if f.screw else None,
             )
@@ -502,25 +513,38 @@ def _build(spec: _ModelFile, source: str) -> Model:
                 raise ModelError(f"{where}.limits': stroke_min must be below stroke_max")
         joints.append(
             Joint(
-                name=j.name, type=j.type, parent=j.parent, child=j.child,
+                name=j.name,
+                type=j.type,
+                parent=j.parent,
+                child=j.child,
                 centre_parent=_frozen(j.centre_parent),
                 centre_child=None if j.centre_child is None else _frozen(j.centre_child),
                 axis=None if axis is None else _frozen(axis),
                 axis1=None if axis1 is None else _frozen(axis1),
                 axis2=None if axis2 is None else _frozen(axis2),
-                actuated=j.actuated, friction=fr,
+                actuated=j.actuated,
+                friction=fr,
                 angle_max=None if lim.angle_max_deg is None else np.deg2rad(lim.angle_max_deg),
-                stroke_min=lim.stroke_min, stroke_max=lim.stroke_max,
+                stroke_min=lim.stroke_min,
+                stroke_max=lim.stroke_max,
             )
         )
     if spec.load.body not in names:
         raise ModelError(f"{source}: field 'load.body': unknown body '{spec.load.body}'")
     model = Model(
-        name=spec.name, description=spec.description, mechanism=spec.mechanism,
-        gravity=_frozen(spec.gravity), bodies=tuple(bodies), joints=tuple(joints),
-        load_force=_frozen(spec.load.force), load_moment=_frozen(spec.load.moment),
-        load_body=spec.load.body, assumptions=tuple(spec.assumptions), notes=tuple(spec.notes),
-        source=source, _index={"bodies": names, "joints": jnames},
+        name=spec.name,
+        description=spec.description,
+        mechanism=spec.mechanism,
+        gravity=_frozen(spec.gravity),
+        bodies=tuple(bodies),
+        joints=tuple(joints),
+        load_force=_frozen(spec.load.force),
+        load_moment=_frozen(spec.load.moment),
+        load_body=spec.load.body,
+        assumptions=tuple(spec.assumptions),
+        notes=tuple(spec.notes),
+        source=source,
+        _index={"bodies": names, "joints": jnames},
     )
     from .kinematics import mechanism_for  # validates the mechanism's own requirements
 
@@ -536,44 +560,64 @@ def model_to_dict(model: Model) -> dict:
 
     bodies = []
     for b in model.bodies:
-        bodies.append({
-            "name": b.name,
-            "frame": b.frame,
-            "mass_kg": b.mass,
-            "com_m": vec(b.com),
-            "inertia_kg_m2": [vec(r) for r in b.inertia],
-            "parts": [
-                {"kind": p.kind, "mass_kg": p.mass, **p.geometry, "assumed": p.assumed,
-                 "note": p.note}
-                for p in b.parts
-            ],
-        })
+        bodies.append(
+            {
+                "name": b.name,
+                "frame": b.frame,
+                "mass_kg": b.mass,
+                "com_m": vec(b.com),
+                "inertia_kg_m2": [vec(r) for r in b.inertia],
+                "parts": [
+                    {
+                        "kind": p.kind,
+                        "mass_kg": p.mass,
+                        **p.geometry,
+                        "assumed": p.assumed,
+                        "note": p.note,
+                    }
+                    for p in b.parts
+                ],
+            }
+        )
     joints = []
     for j in model.joints:
         f = j.friction
-        joints.append({
-            "name": j.name,
-            "type": j.type,
-            "parent": j.parent,
-            "child": j.child,
-            "centre_parent_m": vec(j.centre_parent),
-            "centre_child_m": vec(j.centre_child),
-            "axis": vec(j.axis),
-            "axis1_parent": vec(j.axis1),
-            "axis2_child": vec(j.axis2),
-            "actuated": j.actuated,
-            "friction": None if f is None else {
-                "law": f.law, "mu_c": f.mu_c, "mu_v_N_s_per_m": f.mu_v, "radius_m": f.radius,
-                "mode": f.mode, "load": f.load, "moment_spacing_m": f.moment_spacing,
-                "mu_s": f.mu_s, "v_s": f.v_s,
-                "screw_radius_m": f.screw_radius, "screw_lead_m": f.screw_lead,
-            },
-            "limits": {
-                "angle_max_deg": None if j.angle_max is None else float(np.rad2deg(j.angle_max)),
-                "stroke_min_m": j.stroke_min,
-                "stroke_max_m": j.stroke_max,
-            },
-        })
+        joints.append(
+            {
+                "name": j.name,
+                "type": j.type,
+                "parent": j.parent,
+                "child": j.child,
+                "centre_parent_m": vec(j.centre_parent),
+                "centre_child_m": vec(j.centre_child),
+                "axis": vec(j.axis),
+                "axis1_parent": vec(j.axis1),
+                "axis2_child": vec(j.axis2),
+                "actuated": j.actuated,
+                "friction": None
+                if f is None
+                else {
+                    "law": f.law,
+                    "mu_c": f.mu_c,
+                    "mu_v_N_s_per_m": f.mu_v,
+                    "radius_m": f.radius,
+                    "mode": f.mode,
+                    "load": f.load,
+                    "moment_spacing_m": f.moment_spacing,
+                    "mu_s": f.mu_s,
+                    "v_s": f.v_s,
+                    "screw_radius_m": f.screw_radius,
+                    "screw_lead_m": f.screw_lead,
+                },
+                "limits": {
+                    "angle_max_deg": None
+                    if j.angle_max is None
+                    else float(np.rad2deg(j.angle_max)),
+                    "stroke_min_m": j.stroke_min,
+                    "stroke_max_m": j.stroke_max,
+                },
+            }
+        )
     return {
         "schema": "pkmdyn.model/1",
         "name": model.name,
@@ -581,8 +625,11 @@ def model_to_dict(model: Model) -> dict:
         "mechanism": model.mechanism,
         "source": model.source,
         "gravity_m_s2": vec(model.gravity),
-        "load": {"body": model.load_body, "force_N": vec(model.load_force),
-                 "moment_Nm": vec(model.load_moment)},
+        "load": {
+            "body": model.load_body,
+            "force_N": vec(model.load_force),
+            "moment_Nm": vec(model.load_moment),
+        },
         "bodies": bodies,
         "joints": joints,
         "assumptions": list(model.assumptions),

@@ -15,12 +15,13 @@ All samples are solved at once (batched LU); friction is iterated with the react
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import ConvergenceError, SingularityError
-from .friction import FrictionLaw, laws_from_model, screw_torque, sign
+from .friction import FrictionLaw, laws_from_model, screw_torque
 from .kinematics import BodyMotion, cross, dot
 
 __all__ = [
@@ -30,6 +31,7 @@ __all__ = [
     "equilibrium_residual",
     "joint_frames",
     "layout",
+    "solve_forward",
     "solve_reactions",
 ]
 
@@ -88,12 +90,29 @@ def layout(model) -> Layout:
         perp = _perp_pair(np.asarray(j.axis)) if j.type in ("prismatic", "revolute") else None
         nfric = 0
         if j.friction is not None:
-            nfric = {"universal": 2, "prismatic": 1, "revolute": 1, "weld": 0,
-                     "spherical": 3 if j.friction.mode == "per_axis" else 1}[j.type]
+            nfric = {
+                "universal": 2,
+                "prismatic": 1,
+                "revolute": 1,
+                "weld": 0,
+                "spherical": 3 if j.friction.mode == "per_axis" else 1,
+            }[j.type]
             s_mode[j.name] = j.friction.mode
-        slots.append(_JointSlot(k, j.name, j.type, model.body_index(j.parent),
-                                model.body_index(j.child), col, ncol,
-                                len(act) if j.actuated else -1, perp, nfric, fcol))
+        slots.append(
+            _JointSlot(
+                k,
+                j.name,
+                j.type,
+                model.body_index(j.parent),
+                model.body_index(j.child),
+                col,
+                ncol,
+                len(act) if j.actuated else -1,
+                perp,
+                nfric,
+                fcol,
+            )
+        )
         if j.actuated:
             act.append(j.name)
         col += ncol
@@ -202,7 +221,9 @@ def joint_frames(model, motion: BodyMotion, *, eps: float = 1e-9) -> JointFrames
                 rt = wr.copy()
             else:
                 mag = np.linalg.norm(wr, axis=1)
-                unit = np.where(mag[:, None] < eps, 0.0, wr / np.where(mag < eps, 1.0, mag)[:, None])
+                unit = np.where(
+                    mag[:, None] < eps, 0.0, wr / np.where(mag < eps, 1.0, mag)[:, None]
+                )
                 ax = unit[:, :, None]
                 rt = mag[:, None]
         else:  # weld
@@ -279,30 +300,26 @@ def _assemble(model, frames: JointFrames, com: np.ndarray):
             rows = slice(6 * b, 6 * b + 6)
             blk = B.copy()
             blk[:, 3:] += S @ B[:, :3]
-            A[:, rows, s.col:s.col + s.ncol] = sgn * blk
+            A[:, rows, s.col : s.col + s.ncol] = sgn * blk
             if dirs is not None:
                 dblk = dirs.copy()
                 dblk[:, 3:] += S @ dirs[:, :3]
-                D[:, rows, s.fcol:s.fcol + s.nfric] = sgn * dblk
+                D[:, rows, s.fcol : s.fcol + s.nfric] = sgn * dblk
     return A, D
 
 
-def _whole_wrenches(lay: Layout, frames: JointFrames, X: np.ndarray, s: np.ndarray):
-    """Whole joint wrenches (N, nj, 6) and their friction parts from unknowns X and scalars s."""
-    N = X.shape[0]
+def _wrench_maps(lay: Layout, frames: JointFrames, N: int):
+    """Matrices mapping unknowns X and friction scalars s to the joint wrenches (N, 6 nj)."""
     nj = len(lay.slots)
-    W = np.zeros((N, nj, 6))
-    Wf = np.zeros((N, nj, 6))
+    BX = np.zeros((N, 6 * nj, lay.n_unknowns))
+    BS = np.zeros((N, 6 * nj, lay.n_friction))
     for sl in lay.slots:
-        W[:, sl.index] = np.einsum("nik,nk->ni", frames.basis[sl.index],
-                                   X[:, sl.col:sl.col + sl.ncol])
+        r = 6 * sl.index
+        BX[:, r : r + 6, sl.col : sl.col + sl.ncol] = frames.basis[sl.index]
         if sl.nfric:
-            f = np.einsum("nik,nk->ni", frames.axes[sl.index], s[:, sl.fcol:sl.fcol + sl.nfric])
-            if frames.moment_dir[sl.index]:
-                Wf[:, sl.index, 3:] = f
-            else:
-                Wf[:, sl.index, :3] = f
-    return W + Wf, Wf
+            off = 3 if frames.moment_dir[sl.index] else 0
+            BS[:, r + off : r + off + 3, sl.fcol : sl.fcol + sl.nfric] = frames.axes[sl.index]
+    return BX, BS
 
 
 def _normal_load(model, lay: Layout, frames: JointFrames, W: np.ndarray) -> np.ndarray:
@@ -429,6 +446,81 @@ def solve_reactions(
     N = com.shape[0]
     A, D = _assemble(model, frames, com)
     rhs = (inertial - applied).reshape(N, -1)
+    result, _ = _solve(
+        model,
+        lay,
+        frames,
+        A,
+        rhs,
+        D,
+        friction=friction,
+        laws=laws,
+        rtol=rtol,
+        atol=atol,
+        engineering_tol=engineering_tol,
+        max_iter=max_iter,
+        eps=eps,
+        keep_history=keep_history,
+        t=t,
+    )
+    return result
+
+
+def _law_bank(model, lay: Layout, laws: dict):
+    """Group the friction scalars by law class and stack each law's parameters into arrays, so
+    that each class is evaluated once per iteration over all its joints (laws are elementwise)."""
+    groups: dict = {}
+    for sl, j in zip(lay.slots, model.joints, strict=True):
+        if not sl.nfric or j.name not in laws:
+            continue
+        law = laws[j.name]
+        key = (type(law), law.v_r, law.eps)
+        groups.setdefault(key, []).extend(
+            (c, law, sl.index) for c in range(sl.fcol, sl.fcol + sl.nfric)
+        )
+    bank = []
+    for (cls, _, _), items in groups.items():
+        kwargs = {}
+        for f in dataclasses.fields(cls):
+            vals = [getattr(law, f.name) for _, law, _ in items]
+            same = all(v == vals[0] for v in vals)
+            kwargs[f.name] = vals[0] if (same or f.name in ("v_r", "eps")) else np.array(vals)
+        bank.append(
+            (np.array([c for c, _, _ in items]), cls(**kwargs), np.array([k for _, _, k in items]))
+        )
+    return bank
+
+
+def _actuator_columns(lay: Layout) -> np.ndarray:
+    return np.array([s.col + s.ncol - 1 for s in lay.slots if s.actuator >= 0], dtype=int)
+
+
+def _solve(
+    model,
+    lay,
+    frames,
+    A,
+    rhs,
+    D,
+    *,
+    friction,
+    laws,
+    rtol,
+    atol,
+    engineering_tol,
+    max_iter,
+    eps,
+    keep_history,
+    t,
+    tau_known=None,
+):
+    """Solve A X + D s(X) = rhs by the friction fixed point (SPEC §4).
+
+    In inverse mode (``tau_known`` None) the actuator columns of X hold the actuator forces; in
+    forward mode they hold the generalised accelerations and ``tau_known`` (N, na) the forces.
+    Convergence is monitored on those columns.
+    """
+    N = rhs.shape[0]
     use_friction = friction and lay.n_friction > 0
     if laws is None and use_friction:
         laws = laws_from_model(model, eps=eps)
@@ -441,36 +533,50 @@ def solve_reactions(
         where = f" (t = {t[k]:.6g} s)" if t is not None else ""
         raise SingularityError(f"reaction system singular at sample {k}{where}") from None
     Y0, Yd = Y[:, :, 0], Y[:, :, 1:]
-    act_cols = np.array([s.col + s.ncol - 1 for s in lay.slots if s.actuator >= 0], dtype=int)
+    act_cols = _actuator_columns(lay)
 
+    BX, BS = _wrench_maps(lay, frames, N)
+    nj = len(lay.slots)
+
+    def wrenches(X, s):
+        if tau_known is not None:
+            X = X.copy()
+            X[:, act_cols] = tau_known
+        Wf = np.einsum("nij,nj->ni", BS, s).reshape(N, nj, 6)
+        return np.einsum("nij,nj->ni", BX, X).reshape(N, nj, 6) + Wf, Wf
+
+    if use_friction:
+        bank = _law_bank(model, lay, laws)
+        rates = np.zeros((N, lay.n_friction))
+        for sl in lay.slots:
+            if sl.nfric:
+                rates[:, sl.fcol : sl.fcol + sl.nfric] = frames.rates[sl.index]
     s = np.zeros((N, lay.n_friction))
     X = Y0
-    W, Wf = _whole_wrenches(lay, frames, X, s)
-    tau = X[:, act_cols]
-    history = [(tau, W)] if keep_history else []
+    W, Wf = wrenches(X, s)
+    mon = X[:, act_cols]
+    history = [(mon, W)] if keep_history else []
     iterations = np.ones(N, dtype=int)
     iter_eng = np.ones(N, dtype=int)
     load = _normal_load(model, lay, frames, W)
     if use_friction:
         done = np.zeros(N, bool)
-        done_eng = np.zeros(N, bool)
+        done_eng = np.full(N, engineering_tol <= 0.0)
         for it in range(2, max_iter + 1):
             s = np.zeros((N, lay.n_friction))
-            for sl, j in zip(lay.slots, model.joints, strict=True):
-                if sl.nfric and j.name in laws:
-                    s[:, sl.fcol:sl.fcol + sl.nfric] = laws[j.name](
-                        load[:, sl.index, None], frames.rates[sl.index])
+            for cols, law, joint_of in bank:
+                s[:, cols] = law(load[:, joint_of], rates[:, cols])
             X = Y0 - np.einsum("nij,nj->ni", Yd, s)
-            tau_new = X[:, act_cols]
-            change = np.abs(tau_new - tau).max(axis=1)
-            tau = tau_new
-            W, Wf = _whole_wrenches(lay, frames, X, s)
+            mon_new = X[:, act_cols]
+            change = np.abs(mon_new - mon).max(axis=1)
+            mon = mon_new
+            W, Wf = wrenches(X, s)
             if keep_history:
-                history.append((tau, W))
+                history.append((mon, W))
             new_eng = ~done_eng & (change < engineering_tol)
             iter_eng[new_eng] = it
             done_eng |= new_eng
-            ok = change <= atol + rtol * np.abs(tau).max(axis=1)
+            ok = change <= atol + rtol * np.abs(mon).max(axis=1)
             new = ~done & ok
             iterations[new] = it
             done |= new
@@ -481,34 +587,122 @@ def solve_reactions(
             k = int(np.argmax(np.where(done, -np.inf, change)))
             where = f" (t = {t[k]:.6g} s)" if t is not None else ""
             raise ConvergenceError(
-                f"friction iteration did not converge at sample {k}{where}: actuator force "
-                f"change {change[k]:.3g} N after {max_iter} iterations "
-                f"(tolerance {atol:g} N + {rtol:g} |tau|); friction coefficients too large?"
+                f"friction iteration did not converge at sample {k}{where}: change "
+                f"{change[k]:.3g} after {max_iter} iterations "
+                f"(tolerance {atol:g} + {rtol:g} relative); friction coefficients too large?"
             )
-    # friction power and drive power
+    tau = mon if tau_known is None else np.asarray(tau_known, float)
     fpow = np.zeros((N, len(lay.slots)))
     for sl in lay.slots:
         if sl.nfric:
-            fpow[:, sl.index] = np.einsum("nk,nk->n", s[:, sl.fcol:sl.fcol + sl.nfric],
-                                          frames.rates[sl.index])
+            fpow[:, sl.index] = np.einsum(
+                "nk,nk->n", s[:, sl.fcol : sl.fcol + sl.nfric], frames.rates[sl.index]
+            )
     drive_power = np.zeros_like(tau)
     screw = np.zeros((N, len(lay.slots)))
     for sl, j in zip(lay.slots, model.joints, strict=True):
         if sl.actuator >= 0:
             drive_power[:, sl.actuator] = tau[:, sl.actuator] * frames.rates[sl.index][:, 0]
         if j.type == "prismatic" and use_friction:
-            screw[:, sl.index] = screw_torque(j, load[:, sl.index], frames.rates[sl.index][:, 0],
-                                              eps=eps)
-    return ReactionResult(
-        tau=tau, wrench=W, friction=Wf, load=load, friction_power=fpow, drive_power=drive_power,
-        screw_torque=screw, centre=frames.centre, iterations=iterations,
-        iterations_engineering=iter_eng, joints=model.joint_names, actuators=lay.actuators,
+            screw[:, sl.index] = screw_torque(
+                j, load[:, sl.index], frames.rates[sl.index][:, 0], eps=eps
+            )
+    result = ReactionResult(
+        tau=tau,
+        wrench=W,
+        friction=Wf,
+        load=load,
+        friction_power=fpow,
+        drive_power=drive_power,
+        screw_torque=screw,
+        centre=frames.centre,
+        iterations=iterations,
+        iterations_engineering=iter_eng,
+        joints=model.joint_names,
+        actuators=lay.actuators,
         history=tuple(history),
     )
+    return result, (X[:, act_cols] if tau_known is not None else None)
 
 
-def equilibrium_residual(model, motion: BodyMotion, result: ReactionResult, *,
-                         wrench_ext=None) -> np.ndarray:
+def solve_forward(
+    model,
+    motion_bias: BodyMotion,
+    com_jacobian: np.ndarray,
+    tau: np.ndarray,
+    *,
+    wrench_ext=None,
+    friction: bool = True,
+    laws: dict[str, FrictionLaw] | None = None,
+    rtol: float = 1e-12,
+    atol: float = 1e-12,
+    max_iter: int = 100,
+    eps: float = 1e-9,
+    t=None,
+):
+    """Generalised accelerations and every reaction from the actuator forces (forward dynamics).
+
+    The same member-by-member system as :func:`solve_reactions` with the actuator forces known
+    and the generalised accelerations unknown: each body's inertial wrench is
+    ``diag(m, I) J_b qdd + (inertial wrench at qdd = 0)``.
+
+    Parameters
+    ----------
+    motion_bias : BodyMotion
+        Body motion at the actual (q, qd) and qdd = 0, N samples.
+    com_jacobian : ndarray (N, nb, 6, nq)
+        Map from qd to each body's (COM velocity [m/s], angular velocity [rad/s]).
+    tau : ndarray (N, na)
+        Actuator forces [N].
+
+    Returns
+    -------
+    qdd : ndarray (N, nq); result : ReactionResult (wrenches include friction and tau).
+    """
+    lay = layout(model)
+    frames = joint_frames(model, motion_bias, eps=eps)
+    com, inertial, applied = body_wrenches(model, motion_bias, wrench_ext)
+    N, nb = com.shape[:2]
+    A, D = _assemble(model, frames, com)
+    act_cols = _actuator_columns(lay)
+    tau = np.broadcast_to(np.asarray(tau, float), (N, len(act_cols)))
+    mass = np.array([b.mass for b in model.bodies])
+    I = np.einsum(
+        "nbij,bjk,nblk->nbil",
+        motion_bias.R,
+        np.array([b.inertia for b in model.bodies]),
+        motion_bias.R,
+    )
+    K = np.empty_like(com_jacobian)
+    K[:, :, :3] = mass[None, :, None, None] * com_jacobian[:, :, :3]
+    K[:, :, 3:] = I @ com_jacobian[:, :, 3:]
+    rhs = (inertial - applied).reshape(N, -1) - np.einsum("nik,nk->ni", A[:, :, act_cols], tau)
+    Af = A.copy()
+    Af[:, :, act_cols] = -K.reshape(N, 6 * nb, -1)
+    result, qdd = _solve(
+        model,
+        lay,
+        frames,
+        Af,
+        rhs,
+        D,
+        friction=friction,
+        laws=laws,
+        rtol=rtol,
+        atol=atol,
+        engineering_tol=0.0,
+        max_iter=max_iter,
+        eps=eps,
+        keep_history=False,
+        t=t,
+        tau_known=tau,
+    )
+    return qdd, result
+
+
+def equilibrium_residual(
+    model, motion: BodyMotion, result: ReactionResult, *, wrench_ext=None
+) -> np.ndarray:
     """Residual (N, nb, 6) of every body's six Newton-Euler equations at a solution [N, N·m].
 
     Computed from the reported whole wrenches alone (independent of how they were solved):

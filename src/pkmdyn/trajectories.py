@@ -60,8 +60,10 @@ def validate_time(t: np.ndarray, source: str) -> None:
     if np.any(bad):
         k = int(np.argmax(bad)) + 1
         kind = "repeated" if step[k - 1] == 0 else "decreasing"
-        raise InputError(f"{source}: column 't', sample {k} (t = {t[k]:.9g} s): {kind} time "
-                         f"(previous t = {t[k - 1]:.9g} s); times must increase strictly")
+        raise InputError(
+            f"{source}: column 't', sample {k} (t = {t[k]:.9g} s): {kind} time "
+            f"(previous t = {t[k - 1]:.9g} s); times must increase strictly"
+        )
 
 
 def paper_circle(
@@ -86,8 +88,10 @@ def paper_circle(
         Check every limit of the model on the samples (LimitError otherwise).
     """
     if not (dt > 0 and duration > 0 and period > 0 and radius >= 0):
-        raise InputError(f"paper circle: need dt, duration, period > 0 and radius >= 0 "
-                         f"(got dt={dt}, duration={duration}, period={period}, radius={radius})")
+        raise InputError(
+            f"paper circle: need dt, duration, period > 0 and radius >= 0 "
+            f"(got dt={dt}, duration={duration}, period={period}, radius={radius})"
+        )
     n = int(round(duration / dt)) + 1
     t = np.linspace(0.0, (n - 1) * dt, n)
     w = 2.0 * np.pi / period
@@ -99,9 +103,20 @@ def paper_circle(
     pdd = np.column_stack([-radius * w**2 * c, -radius * w**2 * s, z0])
     mech = mechanism_for(model)
     q, qd, qdd = mech.from_position(p, pd, pdd)
-    traj = Trajectory(t, q, qd, qdd, name="paper circle (eq. 27)", params={
-        "centre_m": [cx, cy, cz], "radius_m": radius, "period_s": period,
-        "duration_s": duration, "dt_s": dt})
+    traj = Trajectory(
+        t,
+        q,
+        qd,
+        qdd,
+        name="paper circle (eq. 27)",
+        params={
+            "centre_m": [cx, cy, cz],
+            "radius_m": radius,
+            "period_s": period,
+            "duration_s": duration,
+            "dt_s": dt,
+        },
+    )
     if check:
         mech.check_limits(mech.inverse(q, qd, qdd), t, source="paper circle")
     return traj
@@ -127,7 +142,9 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
             try:
                 cols[h].append(float(v))
             except ValueError:
-                raise InputError(f"{path}: column '{h}', sample {k}: '{v}' is not a number") from None
+                raise InputError(
+                    f"{path}: column '{h}', sample {k}: '{v}' is not a number"
+                ) from None
     return {h: np.array(v) for h, v in cols.items()}
 
 
@@ -156,28 +173,33 @@ def from_csv(path, model, *, check: bool = True) -> Trajectory:
     elif all(c in data for c in _P_COLS):
         names, kind = _P_COLS, "p"
     else:
-        raise InputError(f"{path}: missing columns: need 'x,y,z' (m) or 'alpha,beta,l4' "
-                         f"(rad, rad, m); found {', '.join(data)}")
+        raise InputError(
+            f"{path}: missing columns: need 'x,y,z' (m) or 'alpha,beta,l4' "
+            f"(rad, rad, m); found {', '.join(data)}"
+        )
     for h, v in data.items():
         bad = ~np.isfinite(v)
         if np.any(bad):
             k = int(np.argmax(bad))
             tk = data["t"][k]
-            raise InputError(f"{path}: column '{h}', sample {k} (t = {tk:.9g} s): value {v[k]} "
-                             "is not finite")
+            raise InputError(
+                f"{path}: column '{h}', sample {k} (t = {tk:.9g} s): value {v[k]} is not finite"
+            )
     t = data["t"]
     validate_time(t, str(path))
     y = np.column_stack([data[c] for c in names])
     derivs = []
     for suffix in ("_dot", "_ddot"):
         cols = [c + suffix for c in names]
-        derivs.append(np.column_stack([data[c] for c in cols]) if all(c in data for c in cols)
-                      else None)
+        derivs.append(
+            np.column_stack([data[c] for c in cols]) if all(c in data for c in cols) else None
+        )
     if derivs[0] is None or derivs[1] is None:
         k = min(5, t.size - 1)
         if k < 3:
-            raise InputError(f"{path}: at least 4 samples are needed to differentiate, "
-                             f"got {t.size}")
+            raise InputError(
+                f"{path}: at least 4 samples are needed to differentiate, got {t.size}"
+            )
         spl = make_interp_spline(t, y, k=k)
         if derivs[0] is None:
             derivs[0] = spl.derivative(1)(t)

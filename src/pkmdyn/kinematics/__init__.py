@@ -31,7 +31,9 @@ def mechanism_for(model):
         try:
             cls = MECHANISMS[model.mechanism]
         except KeyError:
-            raise ModelError(f"{model.source}: unknown mechanism '{model.mechanism}' "
-                             f"(known: {', '.join(MECHANISMS)})") from None
+            raise ModelError(
+                f"{model.source}: unknown mechanism '{model.mechanism}' "
+                f"(known: {', '.join(MECHANISMS)})"
+            ) from None
         cache["mechanism"] = cls(model)
     return cache["mechanism"]

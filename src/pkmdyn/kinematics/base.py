@@ -70,7 +70,7 @@ class BodyMotion:
     wd: np.ndarray
 
     def point(self, body: int, local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Position, velocity and acceleration (N, 3) of a point fixed in ``body`` [m, m/s, m/s²]."""
+        """Position, velocity, acceleration (N, 3) of a point fixed in ``body`` [m, m/s, m/s²]."""
         rho = self.R[:, body] @ np.asarray(local, float)
         w, wd = self.w[:, body], self.wd[:, body]
         vel = self.v[:, body] + cross(w, rho)
@@ -139,5 +139,17 @@ def direction_angles(F0, d, dd, ddd):
     num = z * Yd - Y * zd
     ad = num / den
     add = ((z * Ydd - Y * zdd) * den - num * 2.0 * (Y * Yd + z * zd)) / den**2
-    return {"l": l, "ld": ld, "ldd": ldd, "e": e, "ed": ed, "edd": edd,
-            "a": a, "ad": ad, "add": add, "b": b, "bd": bd, "bdd": bdd}
+    return {
+        "l": l,
+        "ld": ld,
+        "ldd": ldd,
+        "e": e,
+        "ed": ed,
+        "edd": edd,
+        "a": a,
+        "ad": ad,
+        "add": add,
+        "b": b,
+        "bd": bd,
+        "bdd": bdd,
+    }

@@ -19,13 +19,17 @@ __all__ = ["Kinematics", "UpsUp"]
 
 _BODIES = ("housing1", "housing2", "housing3", "rod1", "rod2", "rod3", "sleeve", "crod", "platform")
 _JOINTS = {
-    "U1": ("universal", "base", "housing1"), "U2": ("universal", "base", "housing2"),
+    "U1": ("universal", "base", "housing1"),
+    "U2": ("universal", "base", "housing2"),
     "U3": ("universal", "base", "housing3"),
-    "P1": ("prismatic", "housing1", "rod1"), "P2": ("prismatic", "housing2", "rod2"),
+    "P1": ("prismatic", "housing1", "rod1"),
+    "P2": ("prismatic", "housing2", "rod2"),
     "P3": ("prismatic", "housing3", "rod3"),
-    "S1": ("spherical", "rod1", "platform"), "S2": ("spherical", "rod2", "platform"),
+    "S1": ("spherical", "rod1", "platform"),
+    "S2": ("spherical", "rod2", "platform"),
     "S3": ("spherical", "rod3", "platform"),
-    "U4": ("universal", "base", "sleeve"), "P4": ("prismatic", "sleeve", "crod"),
+    "U4": ("universal", "base", "sleeve"),
+    "P4": ("prismatic", "sleeve", "crod"),
     "W4": ("weld", "crod", "platform"),
 }
 
@@ -116,7 +120,9 @@ class UpsUp:
             try:
                 j = model.joint(name)
             except ModelError:
-                raise ModelError(f"{model.source}: mechanism 'ups_up' needs joint '{name}'") from None
+                raise ModelError(
+                    f"{model.source}: mechanism 'ups_up' needs joint '{name}'"
+                ) from None
             if (j.type, j.parent, j.child) != (typ, parent, child):
                 raise ModelError(
                     f"{model.source}: joint '{name}' must be {typ} {parent} -> {child} for "
@@ -148,8 +154,10 @@ class UpsUp:
                 raise ModelError(f"{model.source}: joint 'P{i}': ups_up needs axis [0, 0, 1]")
         self.body = {b: model.body_index(b) for b in _BODIES}
         self.stroke = np.array(
-            [[model.joint(f"P{i}").stroke_min or 0.0, model.joint(f"P{i}").stroke_max or np.inf]
-             for i in (1, 2, 3, 4)]
+            [
+                [model.joint(f"P{i}").stroke_min or 0.0, model.joint(f"P{i}").stroke_max or np.inf]
+                for i in (1, 2, 3, 4)
+            ]
         )
 
     # ------------------------------------------------------------------------------------
@@ -188,8 +196,11 @@ class UpsUp:
         wxw = cross(w_, wz)
         p = l4[:, None] * wz
         pd = qd[:, 2:3] * wz + l4[:, None] * wxw
-        pdd = (qdd[:, 2:3] * wz + 2.0 * qd[:, 2:3] * wxw
-               + l4[:, None] * (cross(wd_, wz) + cross(w_, wxw)))
+        pdd = (
+            qdd[:, 2:3] * wz
+            + 2.0 * qd[:, 2:3] * wxw
+            + l4[:, None] * (cross(wd_, wz) + cross(w_, wxw))
+        )
         return R, w_, wd_, u2, wz, p, pd, pdd
 
     def inverse(self, q, qd=None, qdd=None) -> Kinematics:
@@ -217,11 +228,18 @@ class UpsUp:
         # limbs, all three at once: flatten (N, 3) -> (3N,)
         d = direction_angles(
             np.repeat(self.F0[None], N, 0).reshape(-1, 3, 3),
-            (A - self.B[None]).reshape(-1, 3), vA.reshape(-1, 3), aA.reshape(-1, 3),
+            (A - self.B[None]).reshape(-1, 3),
+            vA.reshape(-1, 3),
+            aA.reshape(-1, 3),
         )
         Ri, wi, wdi, _, _ = universal_rotation(
             np.repeat(self.F0[None], N, 0).reshape(-1, 3, 3),
-            d["a"], d["ad"], d["add"], d["b"], d["bd"], d["bdd"],
+            d["a"],
+            d["ad"],
+            d["add"],
+            d["b"],
+            d["bd"],
+            d["bdd"],
         )
         Ri, wi, wdi = Ri.reshape(N, 3, 3, 3), wi.reshape(N, 3, 3), wdi.reshape(N, 3, 3)
         l, ld, ldd = (d[k].reshape(N, 3) for k in ("l", "ld", "ldd"))
@@ -238,8 +256,11 @@ class UpsUp:
                 k = self.body[name]
                 Rb[:, k], rb[:, k], vb[:, k], ab[:, k] = Ri[:, i], origin, vel, acc
                 wbod[:, k], wdbod[:, k] = wi[:, i], wdi[:, i]
-        for name, origin, vel, acc in (("sleeve", 0.0, 0.0, 0.0), ("crod", p, pd, pdd),
-                                       ("platform", p, pd, pdd)):
+        for name, origin, vel, acc in (
+            ("sleeve", 0.0, 0.0, 0.0),
+            ("crod", p, pd, pdd),
+            ("platform", p, pd, pdd),
+        ):
             k = self.body[name]
             Rb[:, k], rb[:, k], vb[:, k], ab[:, k] = R, origin, vel, acc
             wbod[:, k], wdbod[:, k] = w_, wd_
@@ -257,8 +278,22 @@ class UpsUp:
         s_rates = wb - wi
         s_tilt = np.arccos(np.clip(dot(e, R[:, None, :, 2]), -1.0, 1.0))
         return Kinematics(
-            q=q, qd=qd, qdd=qdd, p=p, pd=pd, pdd=pdd, l=l, ld=ld, ldd=ldd, e=e, A=A,
-            u_angles=u_angles, u_rates=u_rates, u_acc=u_acc, s_rates=s_rates, s_tilt=s_tilt,
+            q=q,
+            qd=qd,
+            qdd=qdd,
+            p=p,
+            pd=pd,
+            pdd=pdd,
+            l=l,
+            ld=ld,
+            ldd=ldd,
+            e=e,
+            A=A,
+            u_angles=u_angles,
+            u_rates=u_rates,
+            u_acc=u_acc,
+            s_rates=s_rates,
+            s_tilt=s_tilt,
             bodies=BodyMotion(R=Rb, r=rb, v=vb, a=ab, w=wbod, wd=wdbod),
         )
 
@@ -266,7 +301,7 @@ class UpsUp:
     def limb_lengths(self, q) -> np.ndarray:
         """Driving limb lengths l_i = |A_i - B_i| (N, 3) [m] at poses q (N, 3)."""
         q = _as_samples(q, "q")
-        R, *_ , p, _, _ = self._platform(q, np.zeros_like(q), np.zeros_like(q))
+        R, *_, p, _, _ = self._platform(q, np.zeros_like(q), np.zeros_like(q))
         A = p[:, None, :] + np.einsum("nij,kj->nki", R, self.a)
         return np.linalg.norm(A - self.B[None], axis=2)
 
@@ -334,8 +369,10 @@ class UpsUp:
             J = self.jacobian(q)
             if np.any(np.abs(np.linalg.det(J)) < 1e-12):
                 k = int(np.argmax(np.abs(np.linalg.det(J)) < 1e-12))
-                raise SingularityError(f"forward kinematics: singular Jacobian at sample {k}"
-                                       + (f" (t = {t[k]:.6g} s)" if t is not None else ""))
+                raise SingularityError(
+                    f"forward kinematics: singular Jacobian at sample {k}"
+                    + (f" (t = {t[k]:.6g} s)" if t is not None else "")
+                )
             step = np.linalg.solve(J, r[..., None])[..., 0]
             # damp steps larger than 0.2 rad / 0.2 m to keep Newton in the basin
             scale = np.minimum(1.0, 0.2 / np.maximum(np.abs(step).max(axis=1), 1e-300))
@@ -355,6 +392,7 @@ class UpsUp:
         Checks every stroke limit (l1-l3, l4), every U angle and S tilt limit and the Jacobian's
         singularity measure (< 1e-6). Nothing is clipped.
         """
+
         def where(k):
             return f"{source}: sample {k}" + (f" (t = {t[k]:.6g} s)" if t is not None else "")
 
@@ -377,8 +415,10 @@ class UpsUp:
             bad = ang > lim
             if np.any(bad):
                 k = int(np.argmax(bad))
-                raise LimitError(f"{where(k)}: joint {jn}: angle {np.rad2deg(ang[k]):.4g} deg "
-                                 f"exceeds {np.rad2deg(lim):.4g} deg")
+                raise LimitError(
+                    f"{where(k)}: joint {jn}: angle {np.rad2deg(ang[k]):.4g} deg "
+                    f"exceeds {np.rad2deg(lim):.4g} deg"
+                )
         for c, jn in enumerate(("S1", "S2", "S3")):
             lim = self.model.joint(jn).angle_max
             if lim is None:
@@ -386,11 +426,15 @@ class UpsUp:
             bad = kin.s_tilt[:, c] > lim
             if np.any(bad):
                 k = int(np.argmax(bad))
-                raise LimitError(f"{where(k)}: joint {jn}: tilt {np.rad2deg(kin.s_tilt[k, c]):.4g}"
-                                 f" deg exceeds {np.rad2deg(lim):.4g} deg")
+                raise LimitError(
+                    f"{where(k)}: joint {jn}: tilt {np.rad2deg(kin.s_tilt[k, c]):.4g}"
+                    f" deg exceeds {np.rad2deg(lim):.4g} deg"
+                )
         sm = self.singularity_measure(kin.q)
         bad = sm < 1e-6
         if np.any(bad):
             k = int(np.argmax(bad))
-            raise SingularityError(f"{where(k)}: singular pose (inverse condition number of "
-                                   f"dl/dq = {sm[k]:.3g} < 1e-6)")
+            raise SingularityError(
+                f"{where(k)}: singular pose (inverse condition number of "
+                f"dl/dq = {sm[k]:.3g} < 1e-6)"
+            )

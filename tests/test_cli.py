@@ -1,0 +1,103 @@
+import csv
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+
+def run(*args, check=True):
+    p = subprocess.run(
+        [sys.executable, "-m", "pkmdyn.cli", *args], capture_output=True, text=True, timeout=300
+    )
+    if check and p.returncode != 0:
+        raise AssertionError(f"exit {p.returncode}\n{p.stdout}\n{p.stderr}")
+    return p
+
+
+def header(path):
+    with open(path) as fh:
+        return next(csv.reader(fh))
+
+
+def test_model_show_json():
+    d = json.loads(run("model", "show", "lomp", "--json").stdout)
+    assert d["name"] == "lomp" and len(d["bodies"]) == 9 and len(d["joints"]) == 12
+    txt = run("model", "show", "lomp").stdout
+    assert "housing1" in txt and "assumed" in txt
+
+
+def test_kinematics_command(tmp_path):
+    p = run("kinematics", "--out", str(tmp_path), "--dt", "0.002")
+    cols = header(tmp_path / "kinematics.csv")
+    need = ["t", "alpha", "beta", "l4", "x", "y", "z", "l1", "l2", "l3"]
+    need += [f"{c}_{s}" for c in ("alpha", "beta", "l4", "l1", "l2", "l3") for s in ("dot", "ddot")]
+    need += ["U1_a", "U1_b", "U4_a", "S1_tilt"]
+    assert set(need) <= set(cols)
+    guide = list(csv.reader(open(tmp_path / "kinematics.columns.csv")))
+    assert guide[0] == ["column", "unit", "description"] and len(guide) == len(cols) + 1
+    assert (tmp_path / "kinematics.png").stat().st_size > 10_000
+    assert "limb 1 velocity reverses at t =" in p.stdout
+
+
+def test_dynamics_command_default_case(tmp_path):
+    p = run("dynamics", "--out", str(tmp_path), "--dt", "0.005")
+    summary = json.loads(p.stdout[p.stdout.index("{") :])
+    assert summary["iterations"] > 1
+    cols = header(tmp_path / "dynamics.csv")
+    for j in ("U1", "U2", "U3", "U4", "P1", "P2", "P3", "P4", "S1", "S2", "S3", "W4"):
+        for c in ("F_x", "F_y", "F_z", "M_x", "M_y", "M_z"):
+            assert f"{j}_{c}" in cols
+    assert {"t", "tau1", "tau2", "tau3", "P1_fric_power"} <= set(cols)
+    assert header(tmp_path / "dynamics_frictionless.csv") == cols
+    for f in (
+        "fig12_drive_limb_reactions.png",
+        "fig13a_constrained_limb_reactions.png",
+        "fig13b_constrained_limb_torques.png",
+        "fig14_drive_forces.png",
+    ):
+        assert (tmp_path / f).stat().st_size > 10_000
+    data = np.loadtxt(tmp_path / "dynamics.csv", delimiter=",", skiprows=1)
+    tau = data[:, cols.index("tau1") : cols.index("tau3") + 1]
+    assert np.abs(tau).max() == pytest.approx(summary["max_drive_force_N"]["friction"], rel=1e-9)
+
+
+def test_dynamics_wrench_and_friction_off(tmp_path):
+    run(
+        "dynamics",
+        "--out",
+        str(tmp_path),
+        "--dt",
+        "0.01",
+        "--friction",
+        "off",
+        "--wrench",
+        "0",
+        "0",
+        "0",
+        "0",
+        "0",
+        "0",
+    )
+    assert not (tmp_path / "dynamics_frictionless.csv").exists()
+
+
+def test_dynamics_load_file(tmp_path):
+    load = tmp_path / "load.csv"
+    load.write_text("t,fx,fy,fz,mx,my,mz\n0,0,0,100,0,0,0\n1,0,0,300,0,0,10\n")
+    run("dynamics", "--out", str(tmp_path / "o"), "--dt", "0.01", "--load", str(load))
+    assert (tmp_path / "o" / "dynamics.csv").exists()
+
+
+def test_bad_input_is_one_line_error(tmp_path):
+    p = run("model", "show", "nosuch", check=False)
+    assert p.returncode == 2
+    assert p.stderr.strip().startswith("error: unknown preset 'nosuch'")
+    assert len(p.stderr.strip().splitlines()) == 1
+    bad = tmp_path / "bad.csv"
+    bad.write_text("t,x,y,z\n0,0.4,0,1.2\n0,0.4,0,1.2\n0.2,0.4,0,1.2\n0.3,0.4,0,1.2\n")
+    p = run("kinematics", "--trajectory", str(bad), "--out", str(tmp_path), check=False)
+    assert p.returncode == 2 and "repeated time" in p.stderr
+    p = run("dynamics", "--out", str(tmp_path), "--wrench", "1", "2", check=False)
+    assert p.returncode == 2 and "'--wrench' requires 6 arguments" in p.stderr
