@@ -195,13 +195,20 @@ def control(
     noise: float = typer.Option(0.0, help="measurement noise std on q [rad, m]"),
     quantisation: float = typer.Option(0.0, help="encoder resolution on q [rad, m]"),
     seed: int = typer.Option(0, help="random seed for the noise"),
-    method: str = typer.Option("rk4", help="plant integrator: rk4 or heun"),
+    method: str = typer.Option("heun", help="plant integrator at 10 kHz: heun, rk4 or euler"),
+    duration: float = typer.Option(None, help="simulate only the first DURATION seconds"),
 ):
     """Simulate feedforward-PD control with and without model-based friction compensation."""
     from .study import run_control
 
     m = _load(model)
     traj = _trajectory(m, trajectory, 1e-3)
+    if duration is not None:
+        from .trajectories import Trajectory
+
+        keep = traj.t <= traj.t[0] + duration + 1e-12
+        traj = Trajectory(traj.t[keep], traj.q[keep], traj.qd[keep], traj.qdd[keep], traj.name,
+                          traj.params)
     table = run_control(
         m,
         traj,

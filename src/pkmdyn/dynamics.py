@@ -82,19 +82,25 @@ def body_jacobians(model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     mech = mechanism_for(model)
     N, n = q.shape
     qs, qds = _stack_unit_velocities(q)
-    kin = mech.inverse(qs, qds, np.zeros_like(qs))
-    bm = kin.bodies
+    bm = mech.inverse(qs, qds, np.zeros_like(qs)).bodies
+    Jcom = _com_jacobian(model, bm, N, n)
+    nb = Jcom.shape[1]
+    Jorg = np.empty((N, nb, 6, n))
+    Jorg[:, :, :3] = bm.v.reshape(N, n, nb, 3).transpose(0, 2, 3, 1)
+    Jorg[:, :, 3:] = Jcom[:, :, 3:]
+    return Jcom, Jorg
+
+
+def _com_jacobian(model, bm: BodyMotion, N: int, n: int) -> np.ndarray:
+    """(N, nb, 6, n) COM Jacobians from body motions at the n unit velocities of N samples."""
     com_local = np.array([b.com for b in model.bodies])
     rho = np.einsum("nbij,bj->nbi", bm.R, com_local)
     vcom = bm.v + cross(bm.w, rho)
     nb = vcom.shape[1]
     Jcom = np.empty((N, nb, 6, n))
-    Jorg = np.empty((N, nb, 6, n))
     Jcom[:, :, :3] = vcom.reshape(N, n, nb, 3).transpose(0, 2, 3, 1)
     Jcom[:, :, 3:] = bm.w.reshape(N, n, nb, 3).transpose(0, 2, 3, 1)
-    Jorg[:, :, :3] = bm.v.reshape(N, n, nb, 3).transpose(0, 2, 3, 1)
-    Jorg[:, :, 3:] = Jcom[:, :, 3:]
-    return Jcom, Jorg
+    return Jcom
 
 
 @dataclass(frozen=True)
@@ -147,9 +153,8 @@ def joint_space(model, q, qd, *, wrench_ext=None) -> JointSpace:
     return JointSpace(M=M, h=h, g=g, Q_ext=Q_ext, J=mech.jacobian(q), Jcom=Jcom, Jorg=Jorg, bias=bm)
 
 
-def forward_dynamics(
-    model, q, qd, tau, *, wrench_ext=None, friction: bool = True, laws=None, t=None, **options
-):
+def forward_dynamics(model, q, qd, tau, *, wrench_ext=None, friction: bool = True, laws=None,
+                     t=None, **options):
     """Generalised accelerations (N, nq) and every reaction from the actuator forces.
 
     Parameters
@@ -158,6 +163,7 @@ def forward_dynamics(
     tau : ndarray (N, 3) actuator forces [N].
     laws : dict, optional
         Friction laws (e.g. the plant's "true" laws with a regularised sign); default the model's.
+    options : passed to :func:`pkmdyn.reactions.solve_forward` (rtol, atol, s_init, ...).
 
     Returns
     -------
@@ -166,16 +172,13 @@ def forward_dynamics(
     mech = mechanism_for(model)
     q = np.atleast_2d(np.asarray(q, float))
     qd = np.atleast_2d(np.asarray(qd, float))
-    Jcom, _ = body_jacobians(model, q)
-    kin0 = mech.inverse(q, qd, np.zeros_like(q))
-    return solve_forward(
-        model,
-        kin0.bodies,
-        Jcom,
-        tau,
-        wrench_ext=wrench_ext,
-        friction=friction,
-        laws=laws,
-        t=t,
-        **options,
-    )
+    N, n = q.shape
+    # one kinematics call: the actual state (qdd = 0) and the n unit velocities per sample
+    qs, qds = _stack_unit_velocities(q)
+    kin = mech.inverse(np.vstack([q, qs]), np.vstack([qd, qds]), np.zeros((N * (n + 1), n)))
+    bm = kin.bodies
+    bias = BodyMotion(*(getattr(bm, f)[:N] for f in ("R", "r", "v", "a", "w", "wd")))
+    Jcom = _com_jacobian(model, BodyMotion(*(getattr(bm, f)[N:] for f in
+                                             ("R", "r", "v", "a", "w", "wd"))), N, n)
+    return solve_forward(model, bias, Jcom, tau, wrench_ext=wrench_ext, friction=friction,
+                         laws=laws, t=t, **options)

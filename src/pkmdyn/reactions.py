@@ -371,6 +371,8 @@ class ReactionResult:
     history : tuple of (tau, wrench)
         Every iteration's actuator forces and whole wrenches (when requested); history[0] is
         the frictionless solution.
+    scalars : ndarray (N, nf)
+        The friction scalars of the solution (a warm start for the next solve).
     """
 
     tau: np.ndarray
@@ -386,6 +388,7 @@ class ReactionResult:
     joints: tuple[str, ...]
     actuators: tuple[str, ...]
     history: tuple = ()
+    scalars: np.ndarray | None = None
 
     def joint(self, name: str) -> np.ndarray:
         """Whole wrench (N, 6) of joint ``name``."""
@@ -513,8 +516,14 @@ def _solve(
     keep_history,
     t,
     tau_known=None,
+    s_init=None,
+    newton=False,
 ):
     """Solve A X + D s(X) = rhs by the friction fixed point (SPEC §4).
+
+    With ``newton`` the fixed point s = phi(s) is solved by Newton's method instead (the laws'
+    load derivative by a unit secant, exact for laws affine in the load); it converges in a few
+    iterations and is used by the forward dynamics. It needs the "whole"-force normal load.
 
     In inverse mode (``tau_known`` None) the actuator columns of X hold the actuator forces; in
     forward mode they hold the generalised accelerations and ``tau_known`` (N, na) the forces.
@@ -551,8 +560,22 @@ def _solve(
         for sl in lay.slots:
             if sl.nfric:
                 rates[:, sl.fcol : sl.fcol + sl.nfric] = frames.rates[sl.index]
+        newton = newton and all(
+            j.friction is None or (j.friction.load == "whole" and not j.friction.moment_spacing)
+            for j in model.joints
+        )
+        if newton:
+            # dF_j/ds: force rows of the whole wrenches as functions of the friction scalars
+            G = (BS - np.einsum("nij,njm->nim", BX, Yd)).reshape(N, nj, 6, -1)[:, :, :3]
+            joint_of_scalar = np.zeros(lay.n_friction, dtype=int)
+            for cols_, _, jo in bank:
+                joint_of_scalar[cols_] = jo
+            eye_f = np.eye(lay.n_friction)
     s = np.zeros((N, lay.n_friction))
     X = Y0
+    if use_friction and s_init is not None:
+        s = np.asarray(s_init, float).reshape(N, lay.n_friction)
+        X = Y0 - np.einsum("nij,nj->ni", Yd, s)
     W, Wf = wrenches(X, s)
     mon = X[:, act_cols]
     history = [(mon, W)] if keep_history else []
@@ -563,9 +586,20 @@ def _solve(
         done = np.zeros(N, bool)
         done_eng = np.full(N, engineering_tol <= 0.0)
         for it in range(2, max_iter + 1):
-            s = np.zeros((N, lay.n_friction))
-            for cols, law, joint_of in bank:
-                s[:, cols] = law(load[:, joint_of], rates[:, cols])
+            s_fp = np.zeros((N, lay.n_friction))
+            for cols_, law, joint_of in bank:
+                s_fp[:, cols_] = law(load[:, joint_of], rates[:, cols_])
+            if newton:
+                dphi = np.zeros((N, lay.n_friction))
+                for cols_, law, joint_of in bank:
+                    dphi[:, cols_] = law(load[:, joint_of] + 1.0, rates[:, cols_]) - s_fp[:, cols_]
+                F = W[:, :, :3]
+                u = F / np.maximum(np.linalg.norm(F, axis=2, keepdims=True), 1e-300)
+                dload = np.einsum("nji,njim->njm", u, G)
+                jac = eye_f - dphi[:, :, None] * dload[:, joint_of_scalar, :]
+                s = s + np.linalg.solve(jac, (s_fp - s)[..., None])[..., 0]
+            else:
+                s = s_fp
             X = Y0 - np.einsum("nij,nj->ni", Yd, s)
             mon_new = X[:, act_cols]
             change = np.abs(mon_new - mon).max(axis=1)
@@ -621,6 +655,7 @@ def _solve(
         joints=model.joint_names,
         actuators=lay.actuators,
         history=tuple(history),
+        scalars=s,
     )
     return result, (X[:, act_cols] if tau_known is not None else None)
 
@@ -639,6 +674,8 @@ def solve_forward(
     max_iter: int = 100,
     eps: float = 1e-9,
     t=None,
+    s_init=None,
+    newton: bool = True,
 ):
     """Generalised accelerations and every reaction from the actuator forces (forward dynamics).
 
@@ -654,6 +691,10 @@ def solve_forward(
         Map from qd to each body's (COM velocity [m/s], angular velocity [rad/s]).
     tau : ndarray (N, na)
         Actuator forces [N].
+    s_init : ndarray (N, nf), optional
+        Friction scalars to start the fixed point from (``result.scalars`` of a nearby solve).
+    newton : bool
+        Solve the friction fixed point by Newton's method (default) rather than by substitution.
 
     Returns
     -------
@@ -696,6 +737,8 @@ def solve_forward(
         keep_history=False,
         t=t,
         tau_known=tau,
+        s_init=s_init,
+        newton=newton,
     )
     return qdd, result
 

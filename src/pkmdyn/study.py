@@ -11,12 +11,13 @@ from pathlib import Path
 import numpy as np
 
 from .dynamics import inverse_dynamics
+from .errors import InputError
 from .io import write_table
 from .kinematics import mechanism_for
 from .report import plot_drive_forces, plot_kinematics, plot_reactions
 from .tables import dynamics_table, kinematics_table, zero_crossings
 
-__all__ = ["dynamics_summary", "run_dynamics", "run_kinematics"]
+__all__ = ["control_cases", "dynamics_summary", "run_control", "run_dynamics", "run_kinematics"]
 
 DRIVE_JOINTS = ("U1", "U2", "U3", "P1", "P2", "P3", "S1", "S2", "S3")
 CONSTRAINED_JOINTS = ("U4", "P4", "W4")
@@ -143,3 +144,116 @@ def run_dynamics(model, traj, wrench_ext, out, *, friction: bool = True, console
     summary["friction"] = friction
     summary["samples"] = int(traj.t.size)
     return summary
+
+
+PAPER_CONTROL = {"x": {"uncompensated": 0.295, "compensated": 0.134},
+                 "y": {"uncompensated": 0.286, "compensated": 0.128}}
+
+
+def _progress_bar(console, total, description):
+    """A rich progress bar (or a no-op without a console) -> (update callable, context)."""
+    from contextlib import nullcontext
+
+    if console is None:
+        return (lambda k, K: None), nullcontext()
+    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+
+    prog = Progress(TextColumn("{task.description}"), BarColumn(),
+                    TextColumn("{task.completed}/{task.total}"), TimeRemainingColumn(),
+                    console=console, transient=True)
+    task = prog.add_task(description, total=total)
+    return (lambda k, K: prog.update(task, completed=k)), prog
+
+
+def control_cases(compensation: str) -> tuple[str, ...]:
+    """Controller names compared for ``--compensation none|model|both``."""
+    return {"none": ("feedforward_pd",), "model": ("feedforward_pd_friction",),
+            "both": ("pd", "feedforward_pd", "feedforward_pd_friction")}[compensation]
+
+
+def run_control(model, traj, out, *, compensation="both", kp=None, kv=None, wrench_ext=None,
+                noise=0.0, quantisation=0.0, seed=0, method="heun", dt_plant=1e-4,
+                console=None) -> dict:
+    """Closed-loop study: control.csv (+ guide), Figs. 16-17 and the error table."""
+    from .control import PAPER_GAINS, Gains, make_controller, paper_plant, simulate
+    from .report import plot_control
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    gains = PAPER_GAINS
+    if kp or kv:
+        for name, v in (("--kp", kp), ("--kv", kv)):
+            if v and len(v) != 3:
+                raise InputError(f"{name} takes 3 values (alpha, beta, l4), got {len(v)}")
+        gains = Gains(kp=tuple(kp or PAPER_GAINS.kp), kv=tuple(kv or PAPER_GAINS.kv))
+    if wrench_ext is None:
+        wrench_ext = np.r_[model.load_force, model.load_moment]
+    names = control_cases(compensation)
+    ctrls = [make_controller(n, model, traj, gains=gains, wrench_ext=wrench_ext) for n in names]
+    plant = paper_plant(model, noise=noise, quantisation=quantisation, seed=seed)
+    update, ctx = _progress_bar(console, traj.t.size, "simulating the closed loop")
+    with ctx:
+        sim = simulate(plant, ctrls, traj, wrench_ext=wrench_ext, method=method,
+                       dt_plant=dt_plant, progress=update)
+    cols = {"t": sim.t}
+    guide = {"t": ("s", "time (control instants, zero-order hold)")}
+    for c, (n, u) in enumerate((("alpha", "rad"), ("beta", "rad"), ("l4", "m"))):
+        cols[f"{n}_d"] = sim.q_d[:, c]
+        guide[f"{n}_d"] = (u, f"desired {n}")
+    for i, name in enumerate(sim.names):
+        for c, (n, u) in enumerate((("alpha", "rad"), ("beta", "rad"), ("l4", "m"))):
+            cols[f"{name}_{n}"] = sim.q[i, :, c]
+            guide[f"{name}_{n}"] = (u, f"simulated {n} under {name}")
+        for c, n in enumerate(("alpha", "beta")):
+            cols[f"{name}_err_{n}_deg"] = np.rad2deg(sim.error[i, :, c])
+            guide[f"{name}_err_{n}_deg"] = ("deg", f"{n} - {n}_d under {name}")
+        for a in range(3):
+            cols[f"{name}_tau{a + 1}"] = sim.tau[i, :, a]
+            guide[f"{name}_tau{a + 1}"] = ("N", f"commanded actuator force {a + 1} under {name}")
+    write_table(out / "control.csv", cols, guide)
+    qd_deg = np.rad2deg(sim.q_d[:, :2])
+    cases = {n: np.rad2deg(sim.q[i, :, :2]) for i, n in enumerate(sim.names)}
+    plot_control(sim.t, qd_deg, cases, out / "fig16_rotation_angles.png", error=False)
+    plot_control(sim.t, qd_deg, cases, out / "fig17_rotation_errors.png", error=True)
+    metrics = sim.metrics()
+    table: dict = {"cases": metrics, "method": sim.method, "dt_plant_s": sim.dt_plant,
+                   "gains": {"kp": list(gains.kp), "kv": list(gains.kv)},
+                   "plant": {"mu_c_scale": 1.1, "stribeck_ratio": 1.3, "v_s": 0.005,
+                             "v_r": 1e-3, "noise": noise, "quantisation": quantisation,
+                             "seed": seed}}
+    if "feedforward_pd" in metrics and "feedforward_pd_friction" in metrics:
+        un, co = metrics["feedforward_pd"], metrics["feedforward_pd_friction"]
+        table["max_error_deg"] = {
+            ax: {"uncompensated": un["max_error_deg"][ax], "compensated": co["max_error_deg"][ax]}
+            for ax in ("x", "y")}
+        table["reduction_percent"] = {
+            ax: 100.0 * (1 - co["max_error_deg"][ax] / un["max_error_deg"][ax])
+            for ax in ("x", "y")}
+        table["paper"] = {"max_error_deg": PAPER_CONTROL,
+                          "reduction_percent": {
+                              ax: 100.0 * (1 - v["compensated"] / v["uncompensated"])
+                              for ax, v in PAPER_CONTROL.items()}}
+    if console is not None:
+        _print_control_table(console, table)
+    return table
+
+
+def _print_control_table(console, table):
+    from rich.table import Table
+
+    tb = Table(title="tracking error of the platform rotations [deg]")
+    for c in ("controller", "max X", "RMS X", "max Y", "RMS Y"):
+        tb.add_column(c)
+    for name, m in table["cases"].items():
+        tb.add_row(name, f"{m['max_error_deg']['x']:.4f}", f"{m['rms_error_deg']['x']:.4f}",
+                   f"{m['max_error_deg']['y']:.4f}", f"{m['rms_error_deg']['y']:.4f}")
+    if "paper" in table:
+        p = table["paper"]["max_error_deg"]
+        tb.add_row("paper, measured: uncompensated", f"{p['x']['uncompensated']:.3f}", "",
+                   f"{p['y']['uncompensated']:.3f}", "")
+        tb.add_row("paper, measured: compensated", f"{p['x']['compensated']:.3f}", "",
+                   f"{p['y']['compensated']:.3f}", "")
+        r, pr = table["reduction_percent"], table["paper"]["reduction_percent"]
+        tb.add_row("reduction (max) %", f"{r['x']:.1f} (paper {pr['x']:.1f})", "",
+                   f"{r['y']:.1f} (paper {pr['y']:.1f})", "")
+    console.print(tb)
