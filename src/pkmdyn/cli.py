@@ -207,8 +207,9 @@ def control(
         from .trajectories import Trajectory
 
         keep = traj.t <= traj.t[0] + duration + 1e-12
-        traj = Trajectory(traj.t[keep], traj.q[keep], traj.qd[keep], traj.qdd[keep], traj.name,
-                          traj.params)
+        traj = Trajectory(
+            traj.t[keep], traj.q[keep], traj.qd[keep], traj.qdd[keep], traj.name, traj.params
+        )
     table = run_control(
         m,
         traj,
@@ -230,12 +231,16 @@ def paper(
     out: Path = typer.Option(Path("pkmdyn-paper-study"), help="output folder"),
     dt: float = typer.Option(1e-3, help="sampling step of the dynamics study [s]"),
     model: str = typer.Option("lomp", help="preset name or TOML file"),
+    control_duration: float = typer.Option(None, help="shorten the control study [s]"),
+    method: str = typer.Option("heun", help="plant integrator at 10 kHz: heun, rk4 or euler"),
 ):
     """Rerun the paper's whole study: figures, CSV, summary.json, report.md and report.html."""
     from .study import run_paper
 
     m = _load(model)
-    summary = run_paper(m, out, dt=dt, console=console)
+    summary = run_paper(
+        m, out, dt=dt, control_duration=control_duration, method=method, console=console
+    )
     console.print(f"[bold]wrote the study to {out}/[/bold] (report.html, summary.json)")
     console.print(json.dumps(summary["comparison"], indent=2))
 

@@ -84,8 +84,9 @@ class Controller:
 CONTROLLERS = ("pd", "feedforward_pd", "feedforward_pd_friction")
 
 
-def make_controller(name: str, model, traj, *, gains: Gains = PAPER_GAINS,
-                    wrench_ext=None) -> Controller:
+def make_controller(
+    name: str, model, traj, *, gains: Gains = PAPER_GAINS, wrench_ext=None
+) -> Controller:
     """Build controller ``name`` (see :data:`CONTROLLERS`) from the model and desired motion.
 
     Parameters
@@ -105,8 +106,15 @@ def make_controller(name: str, model, traj, *, gains: Gains = PAPER_GAINS,
     if name == "pd":
         tau_ff = np.zeros_like(traj.q)
     else:
-        res = inverse_dynamics(model, traj.q, traj.qd, traj.qdd, wrench_ext=wrench_ext,
-                               friction=name == "feedforward_pd_friction", t=traj.t)
+        res = inverse_dynamics(
+            model,
+            traj.q,
+            traj.qd,
+            traj.qdd,
+            wrench_ext=wrench_ext,
+            friction=name == "feedforward_pd_friction",
+            t=traj.t,
+        )
         tau_ff = res.tau
     return Controller(name, traj.t, traj.q, traj.qd, tau_ff, JinvT, gains)
 
@@ -134,11 +142,19 @@ class Plant:
     seed: int = 0
 
 
-def paper_plant(model, *, mu_scale: float = 1.1, stribeck_ratio: float = 1.3,
-                v_s: float = 0.005, v_r: float = 1e-3, **kwargs) -> Plant:
+def paper_plant(
+    model,
+    *,
+    mu_scale: float = 1.1,
+    stribeck_ratio: float = 1.3,
+    v_s: float = 0.005,
+    v_r: float = 1e-3,
+    **kwargs,
+) -> Plant:
     """The SPEC §5 default plant: mu_c x1.1, Stribeck rise to 1.3x at v_s, tanh(v / v_r)."""
-    laws = laws_from_model(model, mu_scale=mu_scale, stribeck_ratio=stribeck_ratio, v_s=v_s,
-                           v_r=v_r)
+    laws = laws_from_model(
+        model, mu_scale=mu_scale, stribeck_ratio=stribeck_ratio, v_s=v_s, v_r=v_r
+    )
     return Plant(model=model, laws=laws, **kwargs)
 
 
@@ -168,8 +184,10 @@ def _rk4(f, q, qd, h):
     k3a = f(q + 0.5 * h * k2v, k3v)
     k4v = qd + h * k3a
     k4a = f(q + h * k3v, k4v)
-    return (q + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v),
-            qd + h / 6 * (k1a + 2 * k2a + 2 * k3a + k4a))
+    return (
+        q + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v),
+        qd + h / 6 * (k1a + 2 * k2a + 2 * k3a + k4a),
+    )
 
 
 INTEGRATORS = {"euler": _euler, "heun": _heun, "rk4": _rk4}
@@ -207,15 +225,27 @@ class SimulationResult:
         out = {}
         for c, name in enumerate(self.names):
             e = np.rad2deg(np.abs(self.error[c, :, :2]))
-            out[name] = {"max_error_deg": {"x": float(e[:, 0].max()), "y": float(e[:, 1].max())},
-                         "rms_error_deg": {"x": float(np.sqrt((e[:, 0] ** 2).mean())),
-                                           "y": float(np.sqrt((e[:, 1] ** 2).mean()))}}
+            out[name] = {
+                "max_error_deg": {"x": float(e[:, 0].max()), "y": float(e[:, 1].max())},
+                "rms_error_deg": {
+                    "x": float(np.sqrt((e[:, 0] ** 2).mean())),
+                    "y": float(np.sqrt((e[:, 1] ** 2).mean())),
+                },
+            }
         return out
 
 
-def simulate(plant: Plant, controllers, traj, *, wrench_ext=None, dt_plant: float = 1e-4,
-             method: str = "rk4", friction_rtol: float = 1e-10, progress=None
-             ) -> SimulationResult:
+def simulate(
+    plant: Plant,
+    controllers,
+    traj,
+    *,
+    wrench_ext=None,
+    dt_plant: float = 1e-4,
+    method: str = "rk4",
+    friction_rtol: float = 1e-10,
+    progress=None,
+) -> SimulationResult:
     """Closed-loop simulation of several controllers on one plant, all at once.
 
     Parameters
@@ -239,8 +269,10 @@ def simulate(plant: Plant, controllers, traj, *, wrench_ext=None, dt_plant: floa
     dt = np.diff(t)
     if not np.allclose(dt, dt[0], rtol=1e-9, atol=1e-12):
         k = int(np.argmax(~np.isclose(dt, dt[0], rtol=1e-9, atol=1e-12))) + 1
-        raise InputError(f"{traj.name}: sample {k} (t = {t[k]:.6g} s): control needs uniform "
-                         f"sampling (step {dt[k - 1]:.6g} s, expected {dt[0]:.6g} s)")
+        raise InputError(
+            f"{traj.name}: sample {k} (t = {t[k]:.6g} s): control needs uniform "
+            f"sampling (step {dt[k - 1]:.6g} s, expected {dt[0]:.6g} s)"
+        )
     sub = int(np.ceil(dt[0] / dt_plant - 1e-9))
     h = dt[0] / sub
     step = INTEGRATORS[method]
@@ -250,10 +282,18 @@ def simulate(plant: Plant, controllers, traj, *, wrench_ext=None, dt_plant: floa
     state = {"s": None, "iters": 0}
 
     def accel(q, qd, tau):
-        qdd, res = forward_dynamics(model, q, qd, tau, wrench_ext=we,
-                                    friction=plant.laws is not None, laws=plant.laws,
-                                    rtol=friction_rtol, atol=friction_rtol,
-                                    s_init=state["s"])
+        qdd, res = forward_dynamics(
+            model,
+            q,
+            qd,
+            tau,
+            wrench_ext=we,
+            friction=plant.laws is not None,
+            laws=plant.laws,
+            rtol=friction_rtol,
+            atol=friction_rtol,
+            s_init=state["s"],
+        )
         state["s"] = res.scalars
         state["iters"] = max(state["iters"], int(res.iterations.max()))
         return qdd
@@ -282,6 +322,14 @@ def simulate(plant: Plant, controllers, traj, *, wrench_ext=None, dt_plant: floa
             raise InputError(f"simulation diverged at t = {t[k + 1]:.6g} s (non-finite state)")
         if progress is not None:
             progress(k + 1, K)
-    return SimulationResult(t=t, names=tuple(c.name for c in controllers), q_d=traj.q, q=Q,
-                            qd=QD, tau=TAU, method=method, dt_plant=h,
-                            plant_iterations=state["iters"])
+    return SimulationResult(
+        t=t,
+        names=tuple(c.name for c in controllers),
+        q_d=traj.q,
+        q=Q,
+        qd=QD,
+        tau=TAU,
+        method=method,
+        dt_plant=h,
+        plant_iterations=state["iters"],
+    )

@@ -153,8 +153,9 @@ def joint_space(model, q, qd, *, wrench_ext=None) -> JointSpace:
     return JointSpace(M=M, h=h, g=g, Q_ext=Q_ext, J=mech.jacobian(q), Jcom=Jcom, Jorg=Jorg, bias=bm)
 
 
-def forward_dynamics(model, q, qd, tau, *, wrench_ext=None, friction: bool = True, laws=None,
-                     t=None, **options):
+def forward_dynamics(
+    model, q, qd, tau, *, wrench_ext=None, friction: bool = True, laws=None, t=None, **options
+):
     """Generalised accelerations (N, nq) and every reaction from the actuator forces.
 
     Parameters
@@ -178,7 +179,9 @@ def forward_dynamics(model, q, qd, tau, *, wrench_ext=None, friction: bool = Tru
     kin = mech.inverse(np.vstack([q, qs]), np.vstack([qd, qds]), np.zeros((N * (n + 1), n)))
     bm = kin.bodies
     bias = BodyMotion(*(getattr(bm, f)[:N] for f in ("R", "r", "v", "a", "w", "wd")))
-    Jcom = _com_jacobian(model, BodyMotion(*(getattr(bm, f)[N:] for f in
-                                             ("R", "r", "v", "a", "w", "wd"))), N, n)
-    return solve_forward(model, bias, Jcom, tau, wrench_ext=wrench_ext, friction=friction,
-                         laws=laws, t=t, **options)
+    Jcom = _com_jacobian(
+        model, BodyMotion(*(getattr(bm, f)[N:] for f in ("R", "r", "v", "a", "w", "wd"))), N, n
+    )
+    return solve_forward(
+        model, bias, Jcom, tau, wrench_ext=wrench_ext, friction=friction, laws=laws, t=t, **options
+    )

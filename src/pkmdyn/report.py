@@ -194,8 +194,8 @@ def _md_to_html(md: str, folder: Path) -> str:
                 )
             out.append("</table>")
         elif ln.startswith("!["):
-            alt = ln[2 : ln.index("]")]
-            src = ln[ln.index("(") + 1 : ln.rindex(")")]
+            mid = ln.index("](")
+            alt, src = ln[2:mid], ln[mid + 2 : ln.rindex(")")]
             data = base64.b64encode((folder / src).read_bytes()).decode()
             out.append(
                 f'<figure><img alt="{html.escape(alt)}" data-file="{html.escape(src)}" '
