@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .dynamics import forward_dynamics, inverse_dynamics
 from .errors import InputError
@@ -298,6 +299,13 @@ def simulate(
         state["iters"] = max(state["iters"], int(res.iterations.max()))
         return qdd
 
+    # the plant's many small linear-algebra calls run faster on one BLAS thread (measured)
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _run(plant, controllers, traj, t, sub, h, step, accel, state, method, progress)
+
+
+def _run(plant, controllers, traj, t, sub, h, step, accel, state, method, progress):
+    C = len(controllers)
     rng = np.random.default_rng(plant.seed)
     K = t.size
     q = np.repeat(traj.q[:1], C, axis=0)

@@ -23,6 +23,7 @@ import numpy as np
 from .errors import ConvergenceError, SingularityError
 from .friction import FrictionLaw, laws_from_model, screw_torque
 from .kinematics import BodyMotion, cross, dot
+from .tree import TreeLinear, geometry, tree
 
 __all__ = [
     "Layout",
@@ -259,7 +260,7 @@ def body_wrenches(model, motion: BodyMotion, wrench_ext=None):
     com = motion.r + rho
     w, wd = motion.w, motion.wd
     acc = motion.a + cross(wd, rho) + cross(w, cross(w, rho))
-    I = np.einsum("nbij,bjk,nblk->nbil", motion.R, I_local, motion.R)
+    I = motion.R @ I_local @ np.swapaxes(motion.R, -1, -2)
     Iw = np.einsum("nbij,nbj->nbi", I, w)
     inertial = np.concatenate(
         [mass[None, :, None] * acc, np.einsum("nbij,nbj->nbi", I, wd) + cross(w, Iw)], axis=2
@@ -320,24 +321,6 @@ def _wrench_maps(lay: Layout, frames: JointFrames, N: int):
             off = 3 if frames.moment_dir[sl.index] else 0
             BS[:, r + off : r + off + 3, sl.fcol : sl.fcol + sl.nfric] = frames.axes[sl.index]
     return BX, BS
-
-
-def _normal_load(model, lay: Layout, frames: JointFrames, W: np.ndarray) -> np.ndarray:
-    """Normal load (N, nj) [N] of every joint from its whole reaction (SPEC §4 options)."""
-    load = np.linalg.norm(W[:, :, :3], axis=2)
-    for sl, j in zip(lay.slots, model.joints, strict=True):
-        spec = j.friction
-        if spec is None or j.type != "prismatic":
-            continue
-        e = frames.axes[sl.index][:, :, 0]
-        F = W[:, sl.index, :3]
-        if spec.load == "transverse":
-            load[:, sl.index] = np.linalg.norm(F - dot(F, e)[:, None] * e, axis=1)
-        if spec.moment_spacing:
-            M = W[:, sl.index, 3:]
-            Mt = np.linalg.norm(M - dot(M, e)[:, None] * e, axis=1)
-            load[:, sl.index] += Mt / spec.moment_spacing
-    return load
 
 
 @dataclass(frozen=True)
@@ -402,6 +385,7 @@ def solve_reactions(
     wrench_ext=None,
     friction: bool = True,
     laws: dict[str, FrictionLaw] | None = None,
+    method: str = "tree",
     rtol: float = 1e-12,
     atol: float = 1e-9,
     engineering_tol: float = 1.0,
@@ -423,6 +407,10 @@ def solve_reactions(
         False gives the frictionless solution (one solve).
     laws : dict joint name -> FrictionLaw, optional
         Friction laws; default the model's own (Coulomb + viscous, exact sign).
+    method : {"tree", "full"}
+        "full" assembles and solves the 6 nb member-by-member equations (the paper's
+        disassembly method, 54 x 54 for LOMP); "tree" (default) solves the same equations by
+        spanning-tree elimination (:mod:`pkmdyn.tree`), much faster. Both give one solution.
     rtol, atol : float
         Convergence: every sample's largest actuator-force change below atol + rtol |tau| [N].
     engineering_tol : float
@@ -443,19 +431,13 @@ def solve_reactions(
     ConvergenceError
         The friction iteration did not converge (message names the worst sample and time).
     """
-    lay = layout(model)
-    frames = joint_frames(model, motion, eps=eps)
     com, inertial, applied = body_wrenches(model, motion, wrench_ext)
-    N = com.shape[0]
-    A, D = _assemble(model, frames, com)
-    rhs = (inertial - applied).reshape(N, -1)
-    result, _ = _solve(
+    geo = geometry(model, motion, eps=eps)
+    lin = _linear(model, motion, geo, com, inertial, applied, method=method, t=t, eps=eps)
+    result, _ = _iterate(
         model,
-        lay,
-        frames,
-        A,
-        rhs,
-        D,
+        geo,
+        lin,
         friction=friction,
         laws=laws,
         rtol=rtol,
@@ -469,18 +451,121 @@ def solve_reactions(
     return result
 
 
-def _law_bank(model, lay: Layout, laws: dict):
-    """Group the friction scalars by law class and stack each law's parameters into arrays, so
-    that each class is evaluated once per iteration over all its joints (laws are elementwise)."""
-    groups: dict = {}
-    for sl, j in zip(lay.slots, model.joints, strict=True):
-        if not sl.nfric or j.name not in laws:
-            continue
-        law = laws[j.name]
-        key = (type(law), law.v_r, law.eps)
-        groups.setdefault(key, []).extend(
-            (c, law, sl.index) for c in range(sl.fcol, sl.fcol + sl.nfric)
+def _where(t, k):
+    return f" (t = {t[k]:.6g} s)" if t is not None else ""
+
+
+class _FullLinear:
+    """The assembled member-by-member system solved once: W(s) = W0 + Ws s, mon = m0 + ms s."""
+
+    def __init__(self, W0, Ws, Wf, m0, ms):
+        self.W0, self.Ws, self.Wf, self.m0, self.ms = W0, Ws, Wf, m0, ms
+
+    def evaluate(self, s):
+        N, nj = self.W0.shape[:2]
+        if not s.size:
+            return self.W0, self.m0
+        return (
+            self.W0 + (self.Ws.reshape(N, nj * 6, -1) @ s[..., None]).reshape(N, nj, 6),
+            self.m0 + (self.ms @ s[..., None])[..., 0],
         )
+
+    def friction(self, s):
+        return np.einsum("njis,ns->nji", self.Wf, s)
+
+    def force_jacobian(self):
+        return self.Ws[:, :, :3]
+
+
+def _linear(model, motion, geo, com, inertial, applied, *, method, t, eps, tau_known=None, K=None):
+    """The linear part of the reaction problem for given friction scalars, by the tree
+    elimination (default) or by the assembled member-by-member system."""
+    if method == "tree":
+        try:
+            return TreeLinear(model, geo, com, inertial, applied, tau_known=tau_known, K=K)
+        except SingularityError as exc:
+            k = int(exc.args[0])
+            raise SingularityError(
+                f"reaction system singular at sample {k}{_where(t, k)}"
+            ) from None
+    if method != "full":
+        raise ValueError(f"unknown method '{method}' (known: tree, full)")
+    lay = layout(model)
+    frames = joint_frames(model, motion, eps=eps)
+    N = com.shape[0]
+    A, D = _assemble(model, frames, com)
+    rhs = (inertial - applied).reshape(N, -1)
+    act = _actuator_columns(lay)
+    if tau_known is not None:
+        tau_known = np.broadcast_to(np.asarray(tau_known, float), (N, act.size))
+        rhs = rhs - np.einsum("nik,nk->ni", A[:, :, act], tau_known)
+        A = A.copy()
+        A[:, :, act] = -K.reshape(N, A.shape[1], -1)
+    try:
+        Y = np.linalg.solve(A, np.concatenate([rhs[:, :, None], D], axis=2))
+    except np.linalg.LinAlgError:
+        cond = np.linalg.cond(A)
+        k = int(np.argmax(~np.isfinite(cond) | (cond > 1e14)))
+        raise SingularityError(f"reaction system singular at sample {k}{_where(t, k)}") from None
+    BX, BS = _wrench_maps(lay, frames, N)
+    nj = len(lay.slots)
+    X0, Xs = Y[:, :, 0], -Y[:, :, 1:]
+    if tau_known is not None:
+        BXa = BX[:, :, act].copy()
+        BX = BX.copy()
+        BX[:, :, act] = 0.0
+        W0 = np.einsum("nij,nj->ni", BX, X0) + np.einsum("nij,nj->ni", BXa, tau_known)
+    else:
+        W0 = np.einsum("nij,nj->ni", BX, X0)
+    Ws = np.einsum("nij,njs->nis", BX, Xs) + BS
+    return _FullLinear(
+        W0.reshape(N, nj, 6),
+        Ws.reshape(N, nj, 6, -1),
+        BS.reshape(N, nj, 6, -1),
+        X0[:, act],
+        Xs[:, act],
+    )
+
+
+def _normal_load(model, geo, W: np.ndarray) -> np.ndarray:
+    """Normal load (N, nj) [N] of every joint from its whole reaction (SPEC §4 options)."""
+    load = np.linalg.norm(W[:, :, :3], axis=2)
+    for k, j in enumerate(model.joints):
+        spec = j.friction
+        if spec is None or j.type != "prismatic":
+            continue
+        e = geo.p_axis[:, k]
+        if spec.load == "transverse":
+            F = W[:, k, :3]
+            load[:, k] = np.linalg.norm(F - dot(F, e)[:, None] * e, axis=1)
+        if spec.moment_spacing:
+            M = W[:, k, 3:]
+            Mt = np.linalg.norm(M - dot(M, e)[:, None] * e, axis=1)
+            load[:, k] += Mt / spec.moment_spacing
+    return load
+
+
+def _law_bank(model, laws: dict):
+    """Group the friction scalars by law class and stack each law's parameters into arrays, so
+    that each class is evaluated once per iteration over all its joints (laws are elementwise).
+    Cached for the last laws mapping used with the model (laws are frozen objects)."""
+    cached = model._index.get("law_bank")
+    if cached is not None and cached[0] is laws and cached[1] == tuple(laws.items()):
+        return cached[2]
+    bank = _make_law_bank(model, laws)
+    model._index["law_bank"] = (laws, tuple(laws.items()), bank)
+    return bank
+
+
+def _make_law_bank(model, laws: dict):
+    tr = tree(model)
+    groups: dict = {}
+    for c, k in enumerate(tr.s_joint):
+        name = model.joints[k].name
+        if name not in laws:
+            continue
+        law = laws[name]
+        groups.setdefault((type(law), law.v_r, law.eps), []).append((c, law, k))
     bank = []
     for (cls, _, _), items in groups.items():
         kwargs = {}
@@ -494,17 +579,22 @@ def _law_bank(model, lay: Layout, laws: dict):
     return bank
 
 
+def _screw_joints(model) -> list[int]:
+    return [
+        k
+        for k, j in enumerate(model.joints)
+        if j.friction is not None and j.friction.screw_radius is not None
+    ]
+
+
 def _actuator_columns(lay: Layout) -> np.ndarray:
     return np.array([s.col + s.ncol - 1 for s in lay.slots if s.actuator >= 0], dtype=int)
 
 
-def _solve(
+def _iterate(
     model,
-    lay,
-    frames,
-    A,
-    rhs,
-    D,
+    geo,
+    lin,
     *,
     friction,
     laws,
@@ -519,92 +609,60 @@ def _solve(
     s_init=None,
     newton=False,
 ):
-    """Solve A X + D s(X) = rhs by the friction fixed point (SPEC §4).
+    """The friction iteration (SPEC §4) on the linear problem ``lin`` (W(s), mon(s)).
 
-    With ``newton`` the fixed point s = phi(s) is solved by Newton's method instead (the laws'
-    load derivative by a unit secant, exact for laws affine in the load); it converges in a few
-    iterations and is used by the forward dynamics. It needs the "whole"-force normal load.
-
-    In inverse mode (``tau_known`` None) the actuator columns of X hold the actuator forces; in
-    forward mode they hold the generalised accelerations and ``tau_known`` (N, na) the forces.
-    Convergence is monitored on those columns.
+    Fixed point (paper Fig. 11): s^{k+1} = law(load(W(s^k)), rates). With ``newton`` the same
+    fixed point is solved by Newton's method (the laws' load derivative by a unit secant, exact
+    for laws affine in the load); it needs the "whole"-force normal load. Convergence is
+    monitored on mon (actuator forces, or accelerations in forward mode).
     """
-    N = rhs.shape[0]
-    use_friction = friction and lay.n_friction > 0
+    tr = tree(model)
+    N, nj = geo.centre.shape[:2]
+    nf = tr.s_joint.size
+    use_friction = friction and nf > 0
     if laws is None and use_friction:
         laws = laws_from_model(model, eps=eps)
-    cols = np.concatenate([rhs[:, :, None], D], axis=2) if use_friction else rhs[:, :, None]
-    try:
-        Y = np.linalg.solve(A, cols)
-    except np.linalg.LinAlgError:
-        cond = np.linalg.cond(A)
-        k = int(np.argmax(~np.isfinite(cond) | (cond > 1e14)))
-        where = f" (t = {t[k]:.6g} s)" if t is not None else ""
-        raise SingularityError(f"reaction system singular at sample {k}{where}") from None
-    Y0, Yd = Y[:, :, 0], Y[:, :, 1:]
-    act_cols = _actuator_columns(lay)
 
-    BX, BS = _wrench_maps(lay, frames, N)
-    nj = len(lay.slots)
+    evaluate = lin.evaluate
 
-    def wrenches(X, s):
-        if tau_known is not None:
-            X = X.copy()
-            X[:, act_cols] = tau_known
-        Wf = np.einsum("nij,nj->ni", BS, s).reshape(N, nj, 6)
-        return np.einsum("nij,nj->ni", BX, X).reshape(N, nj, 6) + Wf, Wf
-
+    s = np.zeros((N, nf))
+    if use_friction and s_init is not None:
+        s = np.asarray(s_init, float).reshape(N, nf)
+    W, mon = evaluate(s)
+    history = [(mon, W)] if keep_history else []
+    iterations = np.ones(N, dtype=int)
+    iter_eng = np.ones(N, dtype=int)
+    load = _normal_load(model, geo, W)
     if use_friction:
-        bank = _law_bank(model, lay, laws)
-        rates = np.zeros((N, lay.n_friction))
-        for sl in lay.slots:
-            if sl.nfric:
-                rates[:, sl.fcol : sl.fcol + sl.nfric] = frames.rates[sl.index]
+        bank = _law_bank(model, laws)
+        rates = geo.rates
         newton = newton and all(
             j.friction is None or (j.friction.load == "whole" and not j.friction.moment_spacing)
             for j in model.joints
         )
         if newton:
-            # dF_j/ds: force rows of the whole wrenches as functions of the friction scalars
-            G = (BS - np.einsum("nij,njm->nim", BX, Yd)).reshape(N, nj, 6, -1)[:, :, :3]
-            joint_of_scalar = np.zeros(lay.n_friction, dtype=int)
-            for cols_, _, jo in bank:
-                joint_of_scalar[cols_] = jo
-            eye_f = np.eye(lay.n_friction)
-    s = np.zeros((N, lay.n_friction))
-    X = Y0
-    if use_friction and s_init is not None:
-        s = np.asarray(s_init, float).reshape(N, lay.n_friction)
-        X = Y0 - np.einsum("nij,nj->ni", Yd, s)
-    W, Wf = wrenches(X, s)
-    mon = X[:, act_cols]
-    history = [(mon, W)] if keep_history else []
-    iterations = np.ones(N, dtype=int)
-    iter_eng = np.ones(N, dtype=int)
-    load = _normal_load(model, lay, frames, W)
-    if use_friction:
+            G = lin.force_jacobian()
+            eye_f = np.eye(nf)
         done = np.zeros(N, bool)
         done_eng = np.full(N, engineering_tol <= 0.0)
         for it in range(2, max_iter + 1):
-            s_fp = np.zeros((N, lay.n_friction))
-            for cols_, law, joint_of in bank:
-                s_fp[:, cols_] = law(load[:, joint_of], rates[:, cols_])
+            s_fp = np.zeros((N, nf))
+            for cols, law, joint_of in bank:
+                s_fp[:, cols] = law(load[:, joint_of], rates[:, cols])
             if newton:
-                dphi = np.zeros((N, lay.n_friction))
-                for cols_, law, joint_of in bank:
-                    dphi[:, cols_] = law(load[:, joint_of] + 1.0, rates[:, cols_]) - s_fp[:, cols_]
+                dphi = np.zeros((N, nf))
+                for cols, law, joint_of in bank:
+                    dphi[:, cols] = law(load[:, joint_of] + 1.0, rates[:, cols]) - s_fp[:, cols]
                 F = W[:, :, :3]
                 u = F / np.maximum(np.linalg.norm(F, axis=2, keepdims=True), 1e-300)
-                dload = np.einsum("nji,njim->njm", u, G)
-                jac = eye_f - dphi[:, :, None] * dload[:, joint_of_scalar, :]
+                dload = np.einsum("nji,njis->njs", u, G)
+                jac = eye_f - dphi[:, :, None] * dload[:, tr.s_joint, :]
                 s = s + np.linalg.solve(jac, (s_fp - s)[..., None])[..., 0]
             else:
                 s = s_fp
-            X = Y0 - np.einsum("nij,nj->ni", Yd, s)
-            mon_new = X[:, act_cols]
+            W, mon_new = evaluate(s)
             change = np.abs(mon_new - mon).max(axis=1)
             mon = mon_new
-            W, Wf = wrenches(X, s)
             if keep_history:
                 history.append((mon, W))
             new_eng = ~done_eng & (change < engineering_tol)
@@ -616,48 +674,42 @@ def _solve(
             done |= new
             if done.all() and done_eng.all():
                 break
-            load = _normal_load(model, lay, frames, W)
+            load = _normal_load(model, geo, W)
         if not done.all():
             k = int(np.argmax(np.where(done, -np.inf, change)))
-            where = f" (t = {t[k]:.6g} s)" if t is not None else ""
             raise ConvergenceError(
-                f"friction iteration did not converge at sample {k}{where}: change "
+                f"friction iteration did not converge at sample {k}{_where(t, k)}: change "
                 f"{change[k]:.3g} after {max_iter} iterations "
                 f"(tolerance {atol:g} + {rtol:g} relative); friction coefficients too large?"
             )
-    tau = mon if tau_known is None else np.asarray(tau_known, float)
-    fpow = np.zeros((N, len(lay.slots)))
-    for sl in lay.slots:
-        if sl.nfric:
-            fpow[:, sl.index] = np.einsum(
-                "nk,nk->n", s[:, sl.fcol : sl.fcol + sl.nfric], frames.rates[sl.index]
-            )
-    drive_power = np.zeros_like(tau)
-    screw = np.zeros((N, len(lay.slots)))
-    for sl, j in zip(lay.slots, model.joints, strict=True):
-        if sl.actuator >= 0:
-            drive_power[:, sl.actuator] = tau[:, sl.actuator] * frames.rates[sl.index][:, 0]
-        if j.type == "prismatic" and use_friction:
-            screw[:, sl.index] = screw_torque(
-                j, load[:, sl.index], frames.rates[sl.index][:, 0], eps=eps
-            )
+    tau = mon if tau_known is None else np.broadcast_to(np.asarray(tau_known, float), mon.shape)
+    s_sel = np.zeros((nj, nf))
+    s_sel[tr.s_joint, np.arange(nf)] = 1.0
+    fpow = (s * geo.rates) @ s_sel.T
+    slide = dot(geo.v_rel, geo.p_axis)  # sliding rate of P joints [m/s]
+    act = [k for k, j in enumerate(model.joints) if j.actuated]
+    drive_power = tau * slide[:, act]
+    screw = np.zeros((N, nj))
+    if use_friction:
+        for k in _screw_joints(model):
+            screw[:, k] = screw_torque(model.joints[k], load[:, k], slide[:, k], eps=eps)
     result = ReactionResult(
         tau=tau,
         wrench=W,
-        friction=Wf,
+        friction=lin.friction(s),
         load=load,
         friction_power=fpow,
         drive_power=drive_power,
         screw_torque=screw,
-        centre=frames.centre,
+        centre=geo.centre,
         iterations=iterations,
         iterations_engineering=iter_eng,
         joints=model.joint_names,
-        actuators=lay.actuators,
+        actuators=tuple(model.joints[k].name for k in act),
         history=tuple(history),
         scalars=s,
     )
-    return result, (X[:, act_cols] if tau_known is not None else None)
+    return result, (mon if tau_known is not None else None)
 
 
 def solve_forward(
@@ -669,6 +721,7 @@ def solve_forward(
     wrench_ext=None,
     friction: bool = True,
     laws: dict[str, FrictionLaw] | None = None,
+    method: str = "tree",
     rtol: float = 1e-12,
     atol: float = 1e-12,
     max_iter: int = 100,
@@ -679,8 +732,8 @@ def solve_forward(
 ):
     """Generalised accelerations and every reaction from the actuator forces (forward dynamics).
 
-    The same member-by-member system as :func:`solve_reactions` with the actuator forces known
-    and the generalised accelerations unknown: each body's inertial wrench is
+    The same member-by-member equations as :func:`solve_reactions` with the actuator forces
+    known and the generalised accelerations unknown: each body's inertial wrench is
     ``diag(m, I) J_b qdd + (inertial wrench at qdd = 0)``.
 
     Parameters
@@ -691,6 +744,8 @@ def solve_forward(
         Map from qd to each body's (COM velocity [m/s], angular velocity [rad/s]).
     tau : ndarray (N, na)
         Actuator forces [N].
+    method : {"tree", "full"}
+        See :func:`solve_reactions`.
     s_init : ndarray (N, nf), optional
         Friction scalars to start the fixed point from (``result.scalars`` of a nearby solve).
     newton : bool
@@ -700,15 +755,12 @@ def solve_forward(
     -------
     qdd : ndarray (N, nq); result : ReactionResult (wrenches include friction and tau).
     """
-    lay = layout(model)
-    frames = joint_frames(model, motion_bias, eps=eps)
     com, inertial, applied = body_wrenches(model, motion_bias, wrench_ext)
-    N, nb = com.shape[:2]
-    A, D = _assemble(model, frames, com)
-    act_cols = _actuator_columns(lay)
-    tau = np.broadcast_to(np.asarray(tau, float), (N, len(act_cols)))
+    N = com.shape[0]
+    tau = np.broadcast_to(np.asarray(tau, float), (N, tree(model).n_act))
+    geo = geometry(model, motion_bias, eps=eps)
     mass = np.array([b.mass for b in model.bodies])
-    I = np.einsum(
+    inertia = np.einsum(
         "nbij,bjk,nblk->nbil",
         motion_bias.R,
         np.array([b.inertia for b in model.bodies]),
@@ -716,17 +768,24 @@ def solve_forward(
     )
     K = np.empty_like(com_jacobian)
     K[:, :, :3] = mass[None, :, None, None] * com_jacobian[:, :, :3]
-    K[:, :, 3:] = I @ com_jacobian[:, :, 3:]
-    rhs = (inertial - applied).reshape(N, -1) - np.einsum("nik,nk->ni", A[:, :, act_cols], tau)
-    Af = A.copy()
-    Af[:, :, act_cols] = -K.reshape(N, 6 * nb, -1)
-    result, qdd = _solve(
+    K[:, :, 3:] = inertia @ com_jacobian[:, :, 3:]
+    lin = _linear(
         model,
-        lay,
-        frames,
-        Af,
-        rhs,
-        D,
+        motion_bias,
+        geo,
+        com,
+        inertial,
+        applied,
+        method=method,
+        t=t,
+        eps=eps,
+        tau_known=tau,
+        K=K,
+    )
+    result, qdd = _iterate(
+        model,
+        geo,
+        lin,
         friction=friction,
         laws=laws,
         rtol=rtol,

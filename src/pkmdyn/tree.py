@@ -1,0 +1,403 @@
+"""Spanning-tree elimination of the member-by-member equations (the fast, default method).
+
+The 6 nb Newton-Euler equations of the members are solved exactly, without assembling them:
+
+* each body keeps one "tree" joint towards the base (the one with most constraint unknowns);
+  the others are cut joints (for the LOMP robot S1-S3);
+* the equilibrium of the sub-tree hanging from a tree joint gives that joint's whole wrench
+  from the members' inertial and applied wrenches and the cut-joint wrenches, with a constant
+  incidence matrix (all wrenches referred to the base origin O);
+* a tree joint's wrench has no component along its free motions except friction (and the
+  actuator force along an actuated axis): one scalar equation per free direction, as many as
+  cut-joint unknowns plus actuators (9 + 3 for LOMP).
+
+So each sample needs one (n_cut + n_a)-square solve instead of a 6 nb one, and every step is
+one array operation over all joints. The result is the same solution of the same equations
+(tests compare it with the assembled 54 x 54 system to round-off).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ModelError, SingularityError
+from .kinematics import BodyMotion, cross, dot
+
+__all__ = ["Geometry", "Tree", "TreeLinear", "geometry", "tree"]
+
+_NCON = {"universal": 4, "prismatic": 5, "spherical": 3, "weld": 6, "revolute": 5}
+_EX = np.eye(3)
+
+
+@dataclass(frozen=True)
+class Tree:
+    """Constant topology of a model (built once, cached with the model)."""
+
+    nb: int
+    nj: int
+    parent: np.ndarray  # (nj,) extended body index of each joint's parent (ground = nb)
+    child: np.ndarray
+    centre_local: np.ndarray  # (nj, 3) centre in the parent frame
+    is_tree: np.ndarray  # (nj,) bool
+    sub: np.ndarray  # (nj, nb) 1 where a body hangs below tree joint j
+    kappa: np.ndarray  # (nj, nj) cut-joint incidence on each tree joint's sub-tree
+    # free directions of tree joints
+    f_joint: np.ndarray
+    f_owner: np.ndarray
+    f_local: np.ndarray
+    f_rot: np.ndarray
+    f_act: np.ndarray  # actuator index or -1
+    # friction scalars (model order, as the assembled layout)
+    s_joint: np.ndarray
+    s_owner: np.ndarray
+    s_local: np.ndarray
+    s_rot: np.ndarray
+    s_iso: np.ndarray
+    # constraint columns of cut joints
+    c_joint: np.ndarray
+    c_local: np.ndarray  # base-frame direction (cut joints are spherical or welds)
+    c_force: np.ndarray
+    n_act: int
+    problem: str = ""  # why the tree method cannot solve this model ("" if it can)
+
+
+def tree(model) -> Tree:
+    """The spanning tree of a model (cached). Raises ModelError if the joints form none."""
+    cache = model._index
+    if "tree" in cache:
+        return cache["tree"]
+    nb, nj = len(model.bodies), len(model.joints)
+    par = np.array([model.body_index(j.parent) for j in model.joints])
+    chi = np.array([model.body_index(j.child) for j in model.joints])
+    par_ext = np.where(par < 0, nb, par)
+    tree_joint = np.full(nb, -1)
+    for b in range(nb):
+        cand = [k for k in range(nj) if chi[k] == b]
+        if not cand:
+            raise ModelError(
+                f"model '{model.name}': body '{model.bodies[b].name}' is no joint's "
+                "child: it is not connected towards the base"
+            )
+        tree_joint[b] = max(cand, key=lambda k: (_NCON[model.joints[k].type], -k))
+    is_tree = np.zeros(nj, bool)
+    is_tree[tree_joint] = True
+    # ancestors: follow tree joints to the ground
+    anc = np.zeros((nb, nb), bool)  # anc[b, a]: a is b or an ancestor of b
+    for b in range(nb):
+        a, seen = b, 0
+        while a != nb:
+            anc[b, a] = True
+            a = par_ext[tree_joint[a]]
+            seen += 1
+            if seen > nb:
+                raise ModelError(f"model '{model.name}': the tree joints form a loop")
+    sub = np.zeros((nj, nb))
+    for k in np.flatnonzero(is_tree):
+        sub[k] = anc[:, chi[k]]  # bodies whose ancestors include the child of k
+    kappa = np.zeros((nj, nj))
+    for k in np.flatnonzero(is_tree):
+        for c in np.flatnonzero(~is_tree):
+            in_c = sub[k, chi[c]] if chi[c] >= 0 else 0.0
+            in_p = sub[k, par[c]] if par[c] >= 0 else 0.0
+            kappa[k, c] = in_c - in_p
+    f_joint, f_owner, f_local, f_rot, f_act = [], [], [], [], []
+    s_joint, s_owner, s_local, s_rot, s_iso = [], [], [], [], []
+    c_joint, c_local, c_force = [], [], []
+    unsupported: list[str] = []
+    n_act = 0
+    for k, j in enumerate(model.joints):
+        pe, ce = par_ext[k], chi[k]
+        if j.type == "universal":
+            dirs = [(pe, j.axis1, True), (ce, j.axis2, True)]
+        elif j.type == "prismatic":
+            dirs = [(pe, j.axis, False)]
+        elif j.type == "revolute":
+            dirs = [(pe, j.axis, True)]
+        elif j.type == "spherical":
+            dirs = [(nb, _EX[i], True) for i in range(3)]
+        else:
+            dirs = []
+        if is_tree[k]:
+            for owner, local, rot in dirs:
+                f_joint.append(k)
+                f_owner.append(owner)
+                f_local.append(local)
+                f_rot.append(rot)
+                f_act.append(n_act if j.actuated else -1)
+        elif j.actuated:
+            raise ModelError(
+                f"model '{model.name}': actuated joint '{j.name}' must be a tree "
+                "joint (its child's only joint towards the base)"
+            )
+        else:
+            if j.type == "spherical":
+                cols = [(_EX[i], True) for i in range(3)]
+            elif j.type == "weld":
+                cols = [(_EX[i], True) for i in range(3)] + [(_EX[i], False) for i in range(3)]
+            else:
+                unsupported.append(
+                    f"cut joint '{j.name}' ({j.type}): the tree method cuts "
+                    "spherical joints and welds only (use method='full')"
+                )
+                cols = []
+            for local, force in cols:
+                c_joint.append(k)
+                c_local.append(local)
+                c_force.append(force)
+        if j.actuated:
+            n_act += 1
+        if j.friction is not None:
+            if j.type == "spherical" and j.friction.mode != "per_axis":
+                s_joint.append(k)
+                s_owner.append(nb)
+                s_local.append(np.zeros(3))
+                s_rot.append(True)
+                s_iso.append(True)
+            else:
+                for owner, local, rot in dirs:
+                    s_joint.append(k)
+                    s_owner.append(owner)
+                    s_local.append(local)
+                    s_rot.append(rot)
+                    s_iso.append(False)
+    n_free = len(f_joint)
+    if not unsupported and n_free != len(c_joint) + n_act:
+        unsupported.append(
+            f"{n_free} free directions of tree joints for {len(c_joint)} cut-joint unknowns + "
+            f"{n_act} actuators: the mechanism is over- or under-constrained"
+        )
+    arr = np.array
+    t = Tree(
+        nb=nb,
+        nj=nj,
+        parent=par_ext,
+        child=chi,
+        centre_local=arr([j.centre_parent for j in model.joints], float),
+        is_tree=is_tree,
+        sub=sub,
+        kappa=kappa,
+        f_joint=arr(f_joint, int),
+        f_owner=arr(f_owner, int),
+        f_local=arr(f_local, float),
+        f_rot=arr(f_rot, bool),
+        f_act=arr(f_act, int),
+        s_joint=arr(s_joint, int),
+        s_owner=arr(s_owner, int),
+        s_local=arr(s_local, float).reshape(-1, 3),
+        s_rot=arr(s_rot, bool),
+        s_iso=arr(s_iso, bool),
+        c_joint=arr(c_joint, int),
+        c_local=arr(c_local, float).reshape(-1, 3),
+        c_force=arr(c_force, bool),
+        n_act=n_act,
+        problem="; ".join(unsupported),
+    )
+    cache["tree"] = t
+    return t
+
+
+def _extended(motion: BodyMotion):
+    N, nb = motion.r.shape[:2]
+    R = np.empty((N, nb + 1, 3, 3))
+    R[:, :nb] = motion.R
+    R[:, nb] = np.eye(3)
+    r, v, w = (
+        np.concatenate([x, np.zeros((N, 1, 3))], axis=1) for x in (motion.r, motion.v, motion.w)
+    )
+    return R, r, v, w
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Per-sample joint geometry of the tree method (base frame, N samples)."""
+
+    centre: np.ndarray  # (N, nj, 3)
+    w_rel: np.ndarray
+    v_rel: np.ndarray
+    s_dir: np.ndarray  # (N, nf, 3) friction directions
+    rates: np.ndarray  # (N, nf)
+    p_axis: np.ndarray  # (N, nj, 3) parent-frame axis of P/R joints in base (zero otherwise)
+    R_ext: np.ndarray  # (N, nb + 1, 3, 3) body orientations, ground last
+
+
+def geometry(model, motion: BodyMotion, *, eps: float = 1e-9) -> Geometry:
+    """Joint centres, relative twists, friction directions and rates, all joints at once."""
+    tr = tree(model)
+    R, r, v, w = _extended(motion)
+    Rp = R[:, tr.parent]
+    c = r[:, tr.parent] + np.einsum("njik,jk->nji", Rp, tr.centre_local)
+    wc, wp = w[:, tr.child], w[:, tr.parent]
+    w_rel = wc - wp
+    v_rel = (v[:, tr.child] + cross(wc, c - r[:, tr.child])) - (
+        v[:, tr.parent] + cross(wp, c - r[:, tr.parent])
+    )
+    s_dir = np.einsum("nfik,fk->nfi", R[:, tr.s_owner], tr.s_local)
+    wr = w_rel[:, tr.s_joint]
+    rates = np.where(tr.s_rot, dot(wr, s_dir), dot(v_rel[:, tr.s_joint], s_dir))
+    if tr.s_iso.any():
+        mag = np.linalg.norm(wr[:, tr.s_iso], axis=2)
+        unit = wr[:, tr.s_iso] / np.where(mag < eps, 1.0, mag)[..., None]
+        s_dir[:, tr.s_iso] = np.where((mag < eps)[..., None], 0.0, unit)
+        rates[:, tr.s_iso] = mag
+    axes = np.array([np.zeros(3) if j.axis is None else j.axis for j in model.joints])
+    p_axis = np.einsum("njik,jk->nji", Rp, axes)
+    return Geometry(c, w_rel, v_rel, s_dir, rates, p_axis, R)
+
+
+def _at_origin(F, M, c):
+    """Wrench [F; M] at point c -> at O: [F; M + c x F] (arrays of matching shapes)."""
+    return np.concatenate([F, M + cross(c, F)], axis=-1)
+
+
+def _to_centres(W: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """Wrenches (N, nj, 6[, m]) referred to O -> referred to the joint centres c (N, nj, 3)."""
+    out = W.copy()
+    F = W[:, :, :3]
+    cx, cy, cz = (c[:, :, i] for i in range(3))
+    if W.ndim == 4:
+        cx, cy, cz = cx[..., None], cy[..., None], cz[..., None]
+    out[:, :, 3] -= cy * F[:, :, 2] - cz * F[:, :, 1]
+    out[:, :, 4] -= cz * F[:, :, 0] - cx * F[:, :, 2]
+    out[:, :, 5] -= cx * F[:, :, 1] - cy * F[:, :, 0]
+    return out
+
+
+class TreeLinear:
+    """The member equations reduced by the spanning tree, for given friction scalars s.
+
+    Unknowns X = (cut-joint constraint multipliers, actuator forces or, in forward mode, the
+    generalised accelerations). Built once per solve; :meth:`evaluate` then costs a few small
+    products per friction iteration.
+
+    Parameters
+    ----------
+    com, inertial, applied : from :func:`pkmdyn.reactions.body_wrenches`.
+    tau_known : (N, na), optional
+        Forward mode: the actuator forces; ``K`` (N, nb, 6, na) maps the generalised
+        accelerations to the bodies' inertial wrenches about their COMs.
+
+    Raises
+    ------
+    SingularityError
+        With the index of the first singular sample as its argument.
+    """
+
+    def __init__(self, model, geo: Geometry, com, inertial, applied, *, tau_known=None, K=None):
+        tr = tree(model)
+        if tr.problem:
+            raise ModelError(f"model '{model.name}': {tr.problem}")
+        N = com.shape[0]
+        nj, nf, nl, na = tr.nj, tr.s_joint.size, tr.c_joint.size, tr.n_act
+        nu = nl + na
+        c = geo.centre
+        self.tr, self.N, self.nl, self.c = tr, N, nl, c
+        cut = np.flatnonzero(~tr.is_tree)
+        tre = np.flatnonzero(tr.is_tree)
+        self.cut, self.tre = cut, tre
+        self.kap = tr.kappa[np.ix_(tre, cut)]
+        # members' inertial - applied wrenches at O; sub-tree sums for the tree joints
+        Rb = inertial - applied
+        R0 = _at_origin(Rb[..., :3], Rb[..., 3:], com)
+        sub = tr.sub[tre]
+        Wconst = np.zeros((N, nj, 6))
+        Wconst[:, tre] = np.moveaxis(np.tensordot(sub, R0, axes=(1, 1)), 0, 1)
+        # wrenches' dependence on the unknowns X
+        W_X = np.zeros((N, nj, 6, nu))
+        cc = c[:, tr.c_joint]
+        dirs = np.broadcast_to(tr.c_local, cc.shape)
+        F_c = np.where(tr.c_force[None, :, None], dirs, 0.0)
+        M_c = np.where(tr.c_force[None, :, None], 0.0, dirs)
+        C_O = np.swapaxes(_at_origin(F_c, M_c, cc), 1, 2)[:, None]  # (N, 1, 6, nl)
+        c_sel = np.zeros((nj, nl))
+        c_sel[tr.c_joint, np.arange(nl)] = 1.0
+        # cut joints carry their own multipliers; tree joints minus the cut wrenches below them
+        W_X[..., :nl] = (c_sel - tr.kappa[:, tr.c_joint])[None, :, None, :] * C_O
+        if K is not None:
+            Kf = K[:, :, :3]
+            KO = np.concatenate(
+                [
+                    Kf,
+                    K[:, :, 3:]
+                    + np.swapaxes(cross(com[:, :, None, :], np.swapaxes(Kf, 2, 3)), 2, 3),
+                ],
+                axis=2,
+            )
+            W_X[:, tre, :, nl:] += np.moveaxis(np.tensordot(sub, KO, axes=(1, 1)), 0, 1)
+        # free directions of the tree joints as twists at O, gathered into one matrix
+        cf = c[:, tr.f_joint]
+        u = np.einsum("nfik,fk->nfi", geo.R_ext[:, tr.f_owner], tr.f_local)
+        rotf = tr.f_rot[None, :, None]
+        twist = np.concatenate([np.where(rotf, cross(cf, u), u), np.where(rotf, u, 0.0)], axis=-1)
+        nfree = tr.f_joint.size
+        Tw = np.zeros((N, nfree, nj, 6))
+        Tw[:, np.arange(nfree), tr.f_joint] = twist
+        self.Tw = Tw.reshape(N, nfree, nj * 6)
+        E_X = self.Tw @ W_X.reshape(N, nj * 6, nu)
+        E0 = (self.Tw @ Wconst.reshape(N, nj * 6, 1))[..., 0]
+        act = np.flatnonzero(tr.f_act >= 0)
+        if tau_known is None:
+            E_X[:, act, nl + tr.f_act[act]] -= 1.0
+        else:
+            E0[:, act] -= np.asarray(tau_known, float)[:, tr.f_act[act]]
+        try:
+            self.Einv = np.linalg.inv(E_X)
+        except np.linalg.LinAlgError:
+            self.Einv = np.full_like(E_X, np.nan)
+        # 1-norm condition number (cheap); singular poses fail loudly
+        cond = np.abs(E_X).sum(axis=1).max(axis=1) * np.abs(self.Einv).sum(axis=1).max(axis=1)
+        bad = ~np.isfinite(cond) | (cond > 1e13)
+        if bad.any():
+            raise SingularityError(int(np.argmax(bad)))
+        self.X0 = -(self.Einv @ E0[..., None])[..., 0]
+        self.W_X = W_X.reshape(N, nj * 6, nu)
+        self.W0 = _to_centres(Wconst + (self.W_X @ self.X0[..., None]).reshape(N, nj, 6), c)
+        # friction: unit wrenches of the scalars at the centres and at O
+        rot = tr.s_rot[None, :, None]
+        d = geo.s_dir
+        F_s, M_s = np.where(rot, 0.0, d), np.where(rot, d, 0.0)
+        self.fC = np.concatenate([F_s, M_s], axis=-1)
+        self.fO = _at_origin(F_s, M_s, c[:, tr.s_joint])
+        self.s_sel = np.zeros((nj, nf))
+        self.s_sel[tr.s_joint, np.arange(nf)] = 1.0
+
+    def _s_part(self, S: np.ndarray):
+        """Dependence on friction scalars S (N, nf, m): wrenches at O (N, nj, 6, m) and X."""
+        N, nj = self.N, self.tr.nj
+        fj = np.moveaxis(
+            np.tensordot(self.s_sel, self.fO[..., None] * S[:, :, None, :], axes=(1, 1)), 0, 1
+        )
+        g = np.zeros_like(fj)
+        g[:, self.cut] = fj[:, self.cut]
+        g[:, self.tre] = -np.moveaxis(np.tensordot(self.kap, fj[:, self.cut], axes=(1, 1)), 0, 1)
+        m = S.shape[-1]
+        e = self.Tw @ (g - fj).reshape(N, nj * 6, m)
+        Xs = -(self.Einv @ e)
+        W = (self.W_X @ Xs).reshape(N, nj, 6, m) + g
+        return W, Xs
+
+    def evaluate(self, s: np.ndarray):
+        """Whole joint wrenches at the centres (N, nj, 6) and the monitored unknowns (N, na)."""
+        if not s.size:
+            return self.W0, self.X0[:, self.nl :]
+        N, nj = self.N, self.tr.nj
+        fj = np.moveaxis(np.tensordot(self.s_sel, self.fO * s[..., None], axes=(1, 1)), 0, 1)
+        g = np.zeros_like(fj)
+        g[:, self.cut] = fj[:, self.cut]
+        g[:, self.tre] = -np.moveaxis(np.tensordot(self.kap, fj[:, self.cut], axes=(1, 1)), 0, 1)
+        e = self.Tw @ (g - fj).reshape(N, nj * 6, 1)
+        Xs = -(self.Einv @ e)
+        W = (self.W_X @ Xs).reshape(N, nj, 6) + g
+        Xs = Xs[..., 0]
+        return self.W0 + _to_centres(W, self.c), self.X0[:, self.nl :] + Xs[:, self.nl :]
+
+    def friction(self, s: np.ndarray) -> np.ndarray:
+        """Friction wrenches of the joints at their centres (N, nj, 6)."""
+        return np.moveaxis(np.tensordot(self.s_sel, self.fC * s[..., None], axes=(1, 1)), 0, 1)
+
+    def force_jacobian(self) -> np.ndarray:
+        """d(joint forces)/d(friction scalars) (N, nj, 3, nf)."""
+        nf = self.s_sel.shape[1]
+        W, _ = self._s_part(np.broadcast_to(np.eye(nf), (self.N, nf, nf)))
+        return W[:, :, :3]
