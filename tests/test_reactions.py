@@ -246,3 +246,44 @@ def test_load_file_errors(circle, tmp_path):
     p.write_text("t,fx,fy,fz,mx,my\n0,1,1,1,1,1\n1,1,1,1,1,1\n")
     with pytest.raises(InputError, match="missing columns mz"):
         read_load_csv(p, circle.t)
+
+
+def test_tree_elimination_equals_full_assembly(model, kin, circle, paper_wrench):
+    """The spanning-tree method and the assembled 54 x 54 member system give one solution."""
+    for fr in (False, True):
+        a = solve_reactions(
+            model,
+            kin.bodies,
+            wrench_ext=paper_wrench,
+            friction=fr,
+            method="tree",
+            keep_history=True,
+        )
+        b = solve_reactions(
+            model,
+            kin.bodies,
+            wrench_ext=paper_wrench,
+            friction=fr,
+            method="full",
+            keep_history=True,
+        )
+        scale = np.abs(b.wrench).max()
+        assert np.abs(a.wrench - b.wrench).max() / scale < 1e-11
+        assert np.abs(a.tau - b.tau).max() / np.abs(b.tau).max() < 1e-12
+        np.testing.assert_array_equal(a.iterations, b.iterations)
+        res = equilibrium_residual(model, kin.bodies, b, wrench_ext=paper_wrench)
+        assert np.abs(res).max() / scale < 1e-10
+
+
+def test_forward_tree_equals_full(model, circle, paper_wrench):
+    from pkmdyn import forward_dynamics
+
+    r = inverse_dynamics(model, circle.q, circle.qd, circle.qdd, wrench_ext=paper_wrench)
+    qa, ra = forward_dynamics(
+        model, circle.q, circle.qd, r.tau, wrench_ext=paper_wrench, method="tree"
+    )
+    qb, rb = forward_dynamics(
+        model, circle.q, circle.qd, r.tau, wrench_ext=paper_wrench, method="full"
+    )
+    assert np.abs(qa - qb).max() / np.abs(qb).max() < 1e-10
+    assert np.abs(ra.wrench - rb.wrench).max() / np.abs(rb.wrench).max() < 1e-10

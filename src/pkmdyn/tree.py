@@ -289,7 +289,7 @@ class TreeLinear:
         if tr.problem:
             raise ModelError(f"model '{model.name}': {tr.problem}")
         N = com.shape[0]
-        nj, nf, nl, na = tr.nj, tr.s_joint.size, tr.c_joint.size, tr.n_act
+        nj, nl, na = tr.nj, tr.c_joint.size, tr.n_act
         nu = nl + na
         c = geo.centre
         self.tr, self.N, self.nl, self.c = tr, N, nl, c
@@ -330,12 +330,9 @@ class TreeLinear:
         u = np.einsum("nfik,fk->nfi", geo.R_ext[:, tr.f_owner], tr.f_local)
         rotf = tr.f_rot[None, :, None]
         twist = np.concatenate([np.where(rotf, cross(cf, u), u), np.where(rotf, u, 0.0)], axis=-1)
-        nfree = tr.f_joint.size
-        Tw = np.zeros((N, nfree, nj, 6))
-        Tw[:, np.arange(nfree), tr.f_joint] = twist
-        self.Tw = Tw.reshape(N, nfree, nj * 6)
-        E_X = self.Tw @ W_X.reshape(N, nj * 6, nu)
-        E0 = (self.Tw @ Wconst.reshape(N, nj * 6, 1))[..., 0]
+        self.twist = twist
+        E_X = np.einsum("nki,nkiu->nku", twist, W_X[:, tr.f_joint])
+        E0 = np.einsum("nki,nki->nk", twist, Wconst[:, tr.f_joint])
         act = np.flatnonzero(tr.f_act >= 0)
         if tau_known is None:
             E_X[:, act, nl + tr.f_act[act]] -= 1.0
@@ -359,45 +356,58 @@ class TreeLinear:
         F_s, M_s = np.where(rot, 0.0, d), np.where(rot, d, 0.0)
         self.fC = np.concatenate([F_s, M_s], axis=-1)
         self.fO = _at_origin(F_s, M_s, c[:, tr.s_joint])
-        self.s_sel = np.zeros((nj, nf))
-        self.s_sel[tr.s_joint, np.arange(nf)] = 1.0
+        self._Ws = None
 
-    def _s_part(self, S: np.ndarray):
-        """Dependence on friction scalars S (N, nf, m): wrenches at O (N, nj, 6, m) and X."""
-        N, nj = self.N, self.tr.nj
-        fj = np.moveaxis(
-            np.tensordot(self.s_sel, self.fO[..., None] * S[:, :, None, :], axes=(1, 1)), 0, 1
-        )
+    def _unit(self, f: np.ndarray) -> np.ndarray:
+        """Per-scalar unit wrenches f (N, nf, 6) placed on their joints: (N, nj, 6, nf)."""
+        tr = self.tr
+        out = np.zeros((self.N, tr.nj, 6, tr.s_joint.size))
+        out[:, tr.s_joint, :, np.arange(tr.s_joint.size)] = np.moveaxis(f, 1, 0)
+        return out
+
+    def _prepare(self) -> None:
+        """The wrenches' and unknowns' linear dependence on the friction scalars, once."""
+        N, nj, tr = self.N, self.tr.nj, self.tr
+        fj = self._unit(self.fO)
         g = np.zeros_like(fj)
         g[:, self.cut] = fj[:, self.cut]
         g[:, self.tre] = -np.moveaxis(np.tensordot(self.kap, fj[:, self.cut], axes=(1, 1)), 0, 1)
-        m = S.shape[-1]
-        e = self.Tw @ (g - fj).reshape(N, nj * 6, m)
+        e = np.einsum("nki,nkif->nkf", self.twist, (g - fj)[:, tr.f_joint])
         Xs = -(self.Einv @ e)
-        W = (self.W_X @ Xs).reshape(N, nj, 6, m) + g
-        return W, Xs
+        self._Ws = _to_centres((self.W_X @ Xs).reshape(N, nj, 6, -1) + g, self.c)
+        self._ms = Xs[:, self.nl :]
+
+    def _per_joint(self, f: np.ndarray) -> np.ndarray:
+        """Sum per-scalar wrenches f (N, nf, 6) onto their joints -> (N, nj, 6)."""
+        tr = self.tr
+        out = np.zeros((self.N, tr.nj, 6))
+        starts = np.flatnonzero(np.r_[True, np.diff(tr.s_joint) != 0])
+        out[:, tr.s_joint[starts]] = np.add.reduceat(f, starts, axis=1)
+        return out
 
     def evaluate(self, s: np.ndarray):
         """Whole joint wrenches at the centres (N, nj, 6) and the monitored unknowns (N, na)."""
-        if not s.size:
+        if not s.size or not s.any():
             return self.W0, self.X0[:, self.nl :]
-        N, nj = self.N, self.tr.nj
-        fj = np.moveaxis(np.tensordot(self.s_sel, self.fO * s[..., None], axes=(1, 1)), 0, 1)
+        if self._Ws is not None:  # prepared (Newton): one product
+            N, nj = self.N, self.tr.nj
+            W = self.W0 + (self._Ws.reshape(N, nj * 6, -1) @ s[..., None]).reshape(N, nj, 6)
+            return W, self.X0[:, self.nl :] + (self._ms @ s[..., None])[..., 0]
+        fj = self._per_joint(self.fO * s[..., None])
         g = np.zeros_like(fj)
         g[:, self.cut] = fj[:, self.cut]
         g[:, self.tre] = -np.moveaxis(np.tensordot(self.kap, fj[:, self.cut], axes=(1, 1)), 0, 1)
-        e = self.Tw @ (g - fj).reshape(N, nj * 6, 1)
-        Xs = -(self.Einv @ e)
-        W = (self.W_X @ Xs).reshape(N, nj, 6) + g
-        Xs = Xs[..., 0]
-        return self.W0 + _to_centres(W, self.c), self.X0[:, self.nl :] + Xs[:, self.nl :]
+        e = np.einsum("nki,nki->nk", self.twist, (g - fj)[:, self.tr.f_joint])
+        Xs = -(self.Einv @ e[..., None])
+        W = (self.W_X @ Xs).reshape(self.N, -1, 6) + g
+        return self.W0 + _to_centres(W, self.c), self.X0[:, self.nl :] + Xs[:, self.nl :, 0]
 
     def friction(self, s: np.ndarray) -> np.ndarray:
         """Friction wrenches of the joints at their centres (N, nj, 6)."""
-        return np.moveaxis(np.tensordot(self.s_sel, self.fC * s[..., None], axes=(1, 1)), 0, 1)
+        return self._per_joint(self.fC * s[..., None])
 
     def force_jacobian(self) -> np.ndarray:
         """d(joint forces)/d(friction scalars) (N, nj, 3, nf)."""
-        nf = self.s_sel.shape[1]
-        W, _ = self._s_part(np.broadcast_to(np.eye(nf), (self.N, nf, nf)))
-        return W[:, :, :3]
+        if self._Ws is None:
+            self._prepare()
+        return self._Ws[:, :, :3]
