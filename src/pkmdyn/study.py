@@ -242,7 +242,9 @@ def run_control(
             guide[f"{name}_tau{a + 1}"] = ("N", f"commanded actuator force {a + 1} under {name}")
     write_table(out / "control.csv", cols, guide)
     qd_deg = np.rad2deg(sim.q_d[:, :2])
-    cases = {n: np.rad2deg(sim.q[i, :, :2]) for i, n in enumerate(sim.names)}
+    # the figures compare the paper's two cases (plain PD, far off, stays in the CSV and table)
+    shown = [n for n in sim.names if n != "pd"] or list(sim.names)
+    cases = {n: np.rad2deg(sim.q[sim.names.index(n), :, :2]) for n in shown}
     plot_control(sim.t, qd_deg, cases, out / "fig16_rotation_angles.png", error=False)
     plot_control(sim.t, qd_deg, cases, out / "fig17_rotation_errors.png", error=True)
     metrics = sim.metrics()
