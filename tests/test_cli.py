@@ -101,3 +101,20 @@ def test_bad_input_is_one_line_error(tmp_path):
     assert p.returncode == 2 and "repeated time" in p.stderr
     p = run("dynamics", "--out", str(tmp_path), "--wrench", "1", "2", check=False)
     assert p.returncode == 2 and "'--wrench' requires 6 arguments" in p.stderr
+
+
+def test_control_command_short(tmp_path):
+    gains = tmp_path / "gains.toml"
+    gains.write_text("kp = [46000.0, 72500.0, 63500.0]\nkv = [3850.0, 4550.0, 3070.0]\n")
+    p = run("control", "--out", str(tmp_path), "--duration", "0.02", "--gains", str(gains))
+    table = json.loads(p.stdout[p.stdout.index("{") :])
+    assert set(table["cases"]) == {"pd", "feedforward_pd", "feedforward_pd_friction"}
+    assert "reduction_percent" in table and "paper" in table
+    assert header(tmp_path / "control.csv")[:4] == ["t", "alpha_d", "beta_d", "l4_d"]
+    for f in ("fig16_rotation_angles.png", "fig17_rotation_errors.png"):
+        assert (tmp_path / f).stat().st_size > 10_000
+    gains.write_text("kp = [1.0, 2.0]\nkv = [1.0, 2.0, 3.0]\n")
+    p = run(
+        "control", "--out", str(tmp_path), "--duration", "0.02", "--gains", str(gains), check=False
+    )
+    assert p.returncode == 2 and "field 'kp'" in p.stderr

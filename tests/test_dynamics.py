@@ -96,3 +96,19 @@ def test_joint_space_reproduces_smooth_motion_forces(model, paper_wrench):
     js = joint_space(model, q, qd, wrench_ext=paper_wrench)
     lhs = np.einsum("nij,nj->ni", js.M, qdd) + js.h + js.g - js.Q_ext
     np.testing.assert_allclose(np.einsum("nji,nj->ni", js.J, r.tau), lhs, rtol=1e-10, atol=1e-8)
+
+
+def test_joint_space_balance_with_friction(model, circle, paper_wrench):
+    """M qdd + h + g = J^T tau + Q_ext + Q_f with the load-dependent friction, and
+    Q_f . qd equals the joints' total friction power."""
+    from pkmdyn.dynamics import generalised_friction
+
+    r = inverse_dynamics(model, circle.q, circle.qd, circle.qdd, wrench_ext=paper_wrench)
+    js = joint_space(model, circle.q, circle.qd, wrench_ext=paper_wrench)
+    Qf = generalised_friction(model, circle.q, r.friction)
+    lhs = np.einsum("nij,nj->ni", js.M, circle.qdd) + js.h + js.g
+    rhs = np.einsum("nji,nj->ni", js.J, r.tau) + js.Q_ext + Qf
+    assert np.abs(lhs - rhs).max() / np.abs(lhs).max() < 1e-9
+    power = np.einsum("ni,ni->n", Qf, circle.qd)
+    np.testing.assert_allclose(power, r.friction_power.sum(axis=1), rtol=1e-9, atol=1e-9)
+    assert np.abs(Qf).max() > 1.0

@@ -192,6 +192,7 @@ def control(
     model: str = typer.Option("lomp", help="preset name or TOML file"),
     kp: list[float] = typer.Option(None, help="Kp diagonal (3 values, units of q)"),
     kv: list[float] = typer.Option(None, help="Kv diagonal (3 values, units of q)"),
+    gains: Path = typer.Option(None, help="TOML file with kp = [..] and kv = [..]"),
     noise: float = typer.Option(0.0, help="measurement noise std on q [rad, m]"),
     quantisation: float = typer.Option(0.0, help="encoder resolution on q [rad, m]"),
     seed: int = typer.Option(0, help="random seed for the noise"),
@@ -202,6 +203,12 @@ def control(
     from .study import run_control
 
     m = _load(model)
+    if gains is not None:
+        from .io import read_gains
+
+        if kp or kv:
+            raise PkmdynError("give either --gains FILE or --kp/--kv, not both")
+        kp, kv = read_gains(gains)
     traj = _trajectory(m, trajectory, 1e-3)
     if duration is not None:
         from .trajectories import Trajectory

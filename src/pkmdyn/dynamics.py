@@ -15,11 +15,13 @@ import numpy as np
 
 from .kinematics import BodyMotion, cross, mechanism_for
 from .reactions import ReactionResult, solve_forward, solve_reactions
+from .tree import geometry
 
 __all__ = [
     "JointSpace",
     "body_jacobians",
     "forward_dynamics",
+    "generalised_friction",
     "inverse_dynamics",
     "joint_space",
 ]
@@ -151,6 +153,31 @@ def joint_space(model, q, qd, *, wrench_ext=None) -> JointSpace:
         we = np.broadcast_to(np.asarray(wrench_ext, float), (q.shape[0], 6))
         Q_ext = np.einsum("nik,ni->nk", Jorg[:, k], we)
     return JointSpace(M=M, h=h, g=g, Q_ext=Q_ext, J=mech.jacobian(q), Jcom=Jcom, Jorg=Jorg, bias=bm)
+
+
+def generalised_friction(model, q, friction_wrench) -> np.ndarray:
+    """Generalised friction force Q_f (N, nq) [N, N·m per unit of q] of the joints' friction.
+
+    Q_f = sum_j J_rel,j^T f_j with f_j the friction wrench of joint j at its centre (on the child,
+    its reaction on the parent) and J_rel,j the map from qd to the joint's relative twist there;
+    so Q_f . qd is the total friction power and M qdd + h + g = J^T tau + Q_ext + Q_f.
+
+    Parameters
+    ----------
+    q : ndarray (N, nq)
+    friction_wrench : ndarray (N, nj, 6)
+        ``ReactionResult.friction`` [N, N·m], base frame.
+    """
+    mech = mechanism_for(model)
+    q = np.atleast_2d(np.asarray(q, float))
+    N, n = q.shape
+    qs, qds = _stack_unit_velocities(q)
+    geo = geometry(model, mech.inverse(qs, qds).bodies)
+    nj = geo.w_rel.shape[1]
+    v = geo.v_rel.reshape(N, n, nj, 3)
+    w = geo.w_rel.reshape(N, n, nj, 3)
+    f = np.asarray(friction_wrench)
+    return np.einsum("nji,nkji->nk", f[:, :, :3], v) + np.einsum("nji,nkji->nk", f[:, :, 3:], w)
 
 
 def forward_dynamics(

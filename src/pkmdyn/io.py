@@ -14,7 +14,7 @@ import numpy as np
 from .errors import InputError
 from .trajectories import validate_time
 
-__all__ = ["read_load_csv", "write_table"]
+__all__ = ["read_gains", "read_load_csv", "write_table"]
 
 
 def write_table(path, columns: dict[str, np.ndarray], guide: dict[str, tuple[str, str]]) -> Path:
@@ -97,3 +97,31 @@ def read_load_csv(path, t: np.ndarray) -> np.ndarray:
             f"runs {t[0]:.6g}..{t[-1]:.6g} s (no extrapolation)"
         )
     return np.column_stack([np.interp(t, tl, vals[:, header.index(c)]) for c in _LOAD_COLS])
+
+
+def read_gains(path) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """PD gains from a TOML file: ``kp = [a, b, c]`` and ``kv = [a, b, c]`` (units of q:
+    N·m/rad, N·m/rad, N/m and N·m·s/rad, N·m·s/rad, N·s/m). Unknown keys are errors."""
+    import tomllib
+
+    from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+    class _Gains(BaseModel):
+        model_config = ConfigDict(extra="forbid")
+        kp: list[float] = Field(min_length=3, max_length=3)
+        kv: list[float] = Field(min_length=3, max_length=3)
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such gains file")
+    try:
+        g = _Gains.model_validate(tomllib.loads(path.read_text()))
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        where = ".".join(str(x) for x in e["loc"])
+        raise InputError(f"{path}: field '{where}': {e['msg']}") from None
+    if min(g.kp + g.kv) < 0:
+        raise InputError(f"{path}: gains must be non-negative, got kp={g.kp}, kv={g.kv}")
+    return tuple(g.kp), tuple(g.kv)
