@@ -49,7 +49,8 @@ def _energy(model, q, qd):
 
 
 @pytest.mark.parametrize(
-    ("method", "steps", "order"), [("heun", (4e-4, 2e-4), 2), ("rk4", (2e-3, 1e-3), 4)]
+    ("method", "steps", "order"),
+    [("heun", (4e-4, 2e-4), 2), ("verlet", (4e-4, 2e-4), 2), ("rk4", (2e-3, 1e-3), 4)],
 )
 def test_unforced_frictionless_plant_conserves_energy(model, method, steps, order):
     """No actuator force, no friction: kinetic + potential energy is conserved; the drift

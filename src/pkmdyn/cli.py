@@ -196,7 +196,9 @@ def control(
     noise: float = typer.Option(0.0, help="measurement noise std on q [rad, m]"),
     quantisation: float = typer.Option(0.0, help="encoder resolution on q [rad, m]"),
     seed: int = typer.Option(0, help="random seed for the noise"),
-    method: str = typer.Option("heun", help="plant integrator at 10 kHz: heun, rk4 or euler"),
+    method: str = typer.Option(
+        "verlet", help="plant integrator at 10 kHz: verlet, heun, rk4 or euler"
+    ),
     duration: float = typer.Option(None, help="simulate only the first DURATION seconds"),
 ):
     """Simulate feedforward-PD control with and without model-based friction compensation."""
@@ -239,7 +241,9 @@ def paper(
     dt: float = typer.Option(1e-3, help="sampling step of the dynamics study [s]"),
     model: str = typer.Option("lomp", help="preset name or TOML file"),
     control_duration: float = typer.Option(None, help="shorten the control study [s]"),
-    method: str = typer.Option("heun", help="plant integrator at 10 kHz: heun, rk4 or euler"),
+    method: str = typer.Option(
+        "verlet", help="plant integrator at 10 kHz: verlet, heun, rk4 or euler"
+    ),
 ):
     """Rerun the paper's whole study: figures, CSV, summary.json, report.md and report.html."""
     from .study import run_paper

@@ -9,7 +9,9 @@
 * The plant is the same mechanism's forward dynamics with its own friction laws (SPEC §5 default:
   mu_c 10 % above the model's, a Stribeck rise to 1.3x, sgn regularised as tanh(v / 1e-3)).
 * :func:`simulate` runs the controllers at the trajectory's sampling (1 kHz for the paper
-  circle, zero-order hold) and integrates the plant with a fixed-step method at >= 10 kHz.
+  circle, zero-order hold) and integrates the plant with a fixed-step method at >= 10 kHz
+  (default: velocity Verlet with a velocity predictor, 2nd order, one evaluation per step;
+  Heun, RK4 and semi-implicit Euler by name).
 """
 
 from __future__ import annotations
@@ -160,38 +162,60 @@ def paper_plant(
 
 
 # ------------------------------------------------------------------------------------------
-# Fixed-step integrators of x = (q, qd): step(f, q, qd, h) -> (q, qd)
+# Fixed-step integrators of x = (q, qd) over one control period of ``sub`` steps of size h
+# (the actuator forces are held): period(f, q, qd, h, sub) -> (q, qd)
 # ------------------------------------------------------------------------------------------
-def _euler(f, q, qd, h):
+def _euler(f, q, qd, h, sub):
     """Semi-implicit (symplectic) Euler, 1st order, 1 evaluation per step."""
-    qd1 = qd + h * f(q, qd)
-    return q + h * qd1, qd1
+    for _ in range(sub):
+        qd = qd + h * f(q, qd)
+        q = q + h * qd
+    return q, qd
 
 
-def _heun(f, q, qd, h):
+def _heun(f, q, qd, h, sub):
     """Heun's method (explicit trapezoid), 2nd order, 2 evaluations per step."""
-    a1 = f(q, qd)
-    q1, qd1 = q + h * qd, qd + h * a1
-    a2 = f(q1, qd1)
-    return q + 0.5 * h * (qd + qd1), qd + 0.5 * h * (a1 + a2)
+    for _ in range(sub):
+        a1 = f(q, qd)
+        q1, qd1 = q + h * qd, qd + h * a1
+        a2 = f(q1, qd1)
+        q, qd = q + 0.5 * h * (qd + qd1), qd + 0.5 * h * (a1 + a2)
+    return q, qd
 
 
-def _rk4(f, q, qd, h):
+def _verlet(f, q, qd, h, sub):
+    """Velocity Verlet with a velocity predictor, 2nd order, 1 evaluation per step (+1 per period).
+
+    q+ = q + h qd + h²/2 a;  a+ = f(q+, qd + h a);  qd+ = qd + h/2 (a + a+). The acceleration at the
+    end of a step starts the next one; it is evaluated afresh when the held forces change.
+    """
+    a = f(q, qd)
+    for _ in range(sub):
+        q1 = q + h * qd + 0.5 * h * h * a
+        a1 = f(q1, qd + h * a)
+        qd = qd + 0.5 * h * (a + a1)
+        q, a = q1, a1
+    return q, qd
+
+
+def _rk4(f, q, qd, h, sub):
     """Classical Runge-Kutta, 4th order, 4 evaluations per step."""
-    k1v, k1a = qd, f(q, qd)
-    k2v, k2a = qd + 0.5 * h * k1a, None
-    k2a = f(q + 0.5 * h * k1v, k2v)
-    k3v = qd + 0.5 * h * k2a
-    k3a = f(q + 0.5 * h * k2v, k3v)
-    k4v = qd + h * k3a
-    k4a = f(q + h * k3v, k4v)
-    return (
-        q + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v),
-        qd + h / 6 * (k1a + 2 * k2a + 2 * k3a + k4a),
-    )
+    for _ in range(sub):
+        k1v, k1a = qd, f(q, qd)
+        k2v = qd + 0.5 * h * k1a
+        k2a = f(q + 0.5 * h * k1v, k2v)
+        k3v = qd + 0.5 * h * k2a
+        k3a = f(q + 0.5 * h * k2v, k3v)
+        k4v = qd + h * k3a
+        k4a = f(q + h * k3v, k4v)
+        q, qd = (
+            q + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v),
+            qd + h / 6 * (k1a + 2 * k2a + 2 * k3a + k4a),
+        )
+    return q, qd
 
 
-INTEGRATORS = {"euler": _euler, "heun": _heun, "rk4": _rk4}
+INTEGRATORS = {"euler": _euler, "heun": _heun, "verlet": _verlet, "rk4": _rk4}
 
 
 @dataclass(frozen=True)
@@ -243,7 +267,7 @@ def simulate(
     *,
     wrench_ext=None,
     dt_plant: float = 1e-4,
-    method: str = "rk4",
+    method: str = "verlet",
     friction_rtol: float = 1e-10,
     progress=None,
 ) -> SimulationResult:
@@ -260,7 +284,7 @@ def simulate(
         Constant process load on the plant [N, N·m].
     dt_plant : float
         Largest plant step [s] (default 1e-4 s, 10 kHz); the control period is split evenly.
-    method : {"euler", "heun", "rk4"}
+    method : {"euler", "heun", "verlet", "rk4"}
     progress : callable(k, K), optional
         Called after each control period.
     """
@@ -324,8 +348,7 @@ def _run(plant, controllers, traj, t, sub, h, step, accel, state, method, progre
         TAU[:, k] = tau
         if k == K - 1:
             break
-        for _ in range(sub):
-            q, qd = step(lambda a, b, tau=tau: accel(a, b, tau), q, qd, h)
+        q, qd = step(lambda a, b, tau=tau: accel(a, b, tau), q, qd, h, sub)
         if not np.all(np.isfinite(q)):
             raise InputError(f"simulation diverged at t = {t[k + 1]:.6g} s (non-finite state)")
         if progress is not None:

@@ -193,7 +193,7 @@ def run_control(
     noise=0.0,
     quantisation=0.0,
     seed=0,
-    method="heun",
+    method="verlet",
     dt_plant=1e-4,
     console=None,
 ) -> dict:
@@ -380,7 +380,7 @@ def run_paper(
     *,
     dt: float = 1e-3,
     control_duration: float | None = None,
-    method: str = "heun",
+    method: str = "verlet",
     console=None,
 ) -> dict:
     """The paper's whole study into ``out``: figures, CSV, summary.json, report.md/.html."""
