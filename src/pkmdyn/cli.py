@@ -213,12 +213,7 @@ def control(
         kp, kv = read_gains(gains)
     traj = _trajectory(m, trajectory, 1e-3)
     if duration is not None:
-        from .trajectories import Trajectory
-
-        keep = traj.t <= traj.t[0] + duration + 1e-12
-        traj = Trajectory(
-            traj.t[keep], traj.q[keep], traj.qd[keep], traj.qdd[keep], traj.name, traj.params
-        )
+        traj = traj.until(duration)
     table = run_control(
         m,
         traj,

@@ -12,9 +12,8 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
-from .trajectories import validate_time
 
-__all__ = ["read_gains", "read_load_csv", "write_table"]
+__all__ = ["read_columns", "read_gains", "read_load_csv", "validate_time", "write_table"]
 
 
 def write_table(path, columns: dict[str, np.ndarray], guide: dict[str, tuple[str, str]]) -> Path:
@@ -47,6 +46,60 @@ def write_table(path, columns: dict[str, np.ndarray], guide: dict[str, tuple[str
     return gpath
 
 
+def validate_time(t: np.ndarray, source: str) -> None:
+    """Raise InputError unless ``t`` is finite and strictly increasing (names the sample)."""
+    bad = ~np.isfinite(t)
+    if np.any(bad):
+        k = int(np.argmax(bad))
+        raise InputError(f"{source}: column 't', sample {k}: value {t[k]} is not finite")
+    if t.size < 2:
+        raise InputError(f"{source}: column 't': at least 2 samples are needed, got {t.size}")
+    step = np.diff(t)
+    bad = step <= 0
+    if np.any(bad):
+        k = int(np.argmax(bad)) + 1
+        kind = "repeated" if step[k - 1] == 0 else "decreasing"
+        raise InputError(
+            f"{source}: column 't', sample {k} (t = {t[k]:.9g} s): {kind} time "
+            f"(previous t = {t[k - 1]:.9g} s); times must increase strictly"
+        )
+
+
+def read_columns(path, what: str, *, min_rows: int) -> dict[str, np.ndarray]:
+    """Numeric columns of a CSV file (header line first; lines starting with ``#`` skipped).
+
+    Raises InputError naming the file, column, sample (and time, with a ``t`` column) for a
+    missing file, a short file, a ragged line, a non-number, NaN or an infinite value.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such {what} file")
+    with path.open(newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+    if len(rows) < min_rows + 1:
+        raise InputError(f"{path}: needs a header line and at least {min_rows} data line(s)")
+    header = [h.strip() for h in rows[0]]
+    vals = np.empty((len(rows) - 1, len(header)))
+    for k, row in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise InputError(f"{path}: sample {k}: {len(row)} values for {len(header)} columns")
+        for c, v in enumerate(row):
+            try:
+                vals[k, c] = float(v)
+            except ValueError:
+                raise InputError(
+                    f"{path}: column '{header[c]}', sample {k}: '{v}' is not a number"
+                ) from None
+    bad = ~np.isfinite(vals)
+    if bad.any():
+        k, c = (int(i[0]) for i in np.nonzero(bad))
+        at = f" (t = {vals[k, header.index('t')]:.9g} s)" if "t" in header else ""
+        raise InputError(
+            f"{path}: column '{header[c]}', sample {k}{at}: value {vals[k, c]} is not finite"
+        )
+    return {h: vals[:, c] for c, h in enumerate(header)}
+
+
 _LOAD_COLS = ("fx", "fy", "fz", "mx", "my", "mz")
 
 
@@ -62,41 +115,18 @@ def read_load_csv(path, t: np.ndarray) -> np.ndarray:
     ndarray (N, 6) [N, N·m]
     """
     path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such load file")
-    with path.open(newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
-    if len(rows) < 3:
-        raise InputError(f"{path}: needs a header and at least two data lines")
-    header = [h.strip() for h in rows[0]]
-    need = ("t", *_LOAD_COLS)
-    miss = [c for c in need if c not in header]
+    data = read_columns(path, "load", min_rows=2)
+    miss = [c for c in ("t", *_LOAD_COLS) if c not in data]
     if miss:
         raise InputError(f"{path}: missing columns {', '.join(miss)} (need t,fx,fy,fz,mx,my,mz)")
-    vals = np.full((len(rows) - 1, len(header)), np.nan)
-    for k, row in enumerate(rows[1:]):
-        if len(row) != len(header):
-            raise InputError(f"{path}: sample {k}: {len(row)} values for {len(header)} columns")
-        for c, v in enumerate(row):
-            try:
-                vals[k, c] = float(v)
-            except ValueError:
-                raise InputError(
-                    f"{path}: column '{header[c]}', sample {k}: '{v}' is not a number"
-                ) from None
-    for c, h in enumerate(header):
-        bad = ~np.isfinite(vals[:, c])
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            raise InputError(f"{path}: column '{h}', sample {k}: value {vals[k, c]} is not finite")
-    tl = vals[:, header.index("t")]
+    tl = data["t"]
     validate_time(tl, str(path))
     if t[0] < tl[0] - 1e-12 or t[-1] > tl[-1] + 1e-12:
         raise InputError(
             f"{path}: load covers t = {tl[0]:.6g}..{tl[-1]:.6g} s but the trajectory "
             f"runs {t[0]:.6g}..{t[-1]:.6g} s (no extrapolation)"
         )
-    return np.column_stack([np.interp(t, tl, vals[:, header.index(c)]) for c in _LOAD_COLS])
+    return np.column_stack([np.interp(t, tl, data[c]) for c in _LOAD_COLS])
 
 
 def read_gains(path) -> tuple[tuple[float, ...], tuple[float, ...]]:

@@ -387,7 +387,7 @@ def run_paper(
     import json
 
     from .report import plot_robot, write_html
-    from .trajectories import Trajectory, paper_circle
+    from .trajectories import paper_circle
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -402,15 +402,7 @@ def run_paper(
     say("[3/4] closed-loop control study (plant at 10 kHz, controller at 1 kHz)")
     ctrl_traj = paper_circle(model, dt=1e-3)
     if control_duration is not None:
-        keep = ctrl_traj.t <= control_duration + 1e-12
-        ctrl_traj = Trajectory(
-            ctrl_traj.t[keep],
-            ctrl_traj.q[keep],
-            ctrl_traj.qd[keep],
-            ctrl_traj.qdd[keep],
-            ctrl_traj.name,
-            ctrl_traj.params,
-        )
+        ctrl_traj = ctrl_traj.until(control_duration)
     ctrl = run_control(
         model,
         ctrl_traj,

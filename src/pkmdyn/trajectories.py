@@ -6,7 +6,6 @@ derivatives (the paper circle, eq. 27) or from a CSV file differentiated by a qu
 
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +13,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from .errors import InputError
+from .io import read_columns, validate_time
 from .kinematics import mechanism_for
 
 __all__ = ["Trajectory", "from_csv", "paper_circle", "validate_time"]
@@ -42,28 +42,16 @@ class Trajectory:
     name: str = ""
     params: dict | None = None
 
+    def until(self, duration: float) -> Trajectory:
+        """The samples with t <= t[0] + duration [s]."""
+        keep = self.t <= self.t[0] + duration + 1e-12
+        return Trajectory(
+            self.t[keep], self.q[keep], self.qd[keep], self.qdd[keep], self.name, self.params
+        )
+
     @property
     def dt(self) -> float:
         return float(np.median(np.diff(self.t))) if self.t.size > 1 else 0.0
-
-
-def validate_time(t: np.ndarray, source: str) -> None:
-    """Raise InputError unless ``t`` is finite and strictly increasing (names the sample)."""
-    bad = ~np.isfinite(t)
-    if np.any(bad):
-        k = int(np.argmax(bad))
-        raise InputError(f"{source}: column 't', sample {k}: value {t[k]} is not finite")
-    if t.size < 2:
-        raise InputError(f"{source}: column 't': at least 2 samples are needed, got {t.size}")
-    step = np.diff(t)
-    bad = step <= 0
-    if np.any(bad):
-        k = int(np.argmax(bad)) + 1
-        kind = "repeated" if step[k - 1] == 0 else "decreasing"
-        raise InputError(
-            f"{source}: column 't', sample {k} (t = {t[k]:.9g} s): {kind} time "
-            f"(previous t = {t[k - 1]:.9g} s); times must increase strictly"
-        )
 
 
 def paper_circle(
@@ -126,28 +114,6 @@ _Q_COLS = ("alpha", "beta", "l4")
 _P_COLS = ("x", "y", "z")
 
 
-def _read_csv(path: Path) -> dict[str, np.ndarray]:
-    if not path.is_file():
-        raise InputError(f"{path}: no such trajectory file")
-    with path.open(newline="") as fh:
-        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
-    if len(rows) < 2:
-        raise InputError(f"{path}: needs a header line and at least one data line")
-    header = [h.strip() for h in rows[0]]
-    cols: dict[str, list[float]] = {h: [] for h in header}
-    for k, row in enumerate(rows[1:]):
-        if len(row) != len(header):
-            raise InputError(f"{path}: sample {k}: {len(row)} values for {len(header)} columns")
-        for h, v in zip(header, row, strict=True):
-            try:
-                cols[h].append(float(v))
-            except ValueError:
-                raise InputError(
-                    f"{path}: column '{h}', sample {k}: '{v}' is not a number"
-                ) from None
-    return {h: np.array(v) for h, v in cols.items()}
-
-
 def from_csv(path, model, *, check: bool = True) -> Trajectory:
     """Read a trajectory CSV: column ``t`` [s] and either ``x,y,z`` (platform centre, m) or
     ``alpha,beta,l4`` [rad, rad, m].
@@ -165,7 +131,7 @@ def from_csv(path, model, *, check: bool = True) -> Trajectory:
         A sample violates a limit of the model (when ``check``).
     """
     path = Path(path)
-    data = _read_csv(path)
+    data = read_columns(path, "trajectory", min_rows=1)
     if "t" not in data:
         raise InputError(f"{path}: missing column 't' (columns: {', '.join(data)})")
     if all(c in data for c in _Q_COLS):
@@ -177,14 +143,6 @@ def from_csv(path, model, *, check: bool = True) -> Trajectory:
             f"{path}: missing columns: need 'x,y,z' (m) or 'alpha,beta,l4' "
             f"(rad, rad, m); found {', '.join(data)}"
         )
-    for h, v in data.items():
-        bad = ~np.isfinite(v)
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            tk = data["t"][k]
-            raise InputError(
-                f"{path}: column '{h}', sample {k} (t = {tk:.9g} s): value {v[k]} is not finite"
-            )
     t = data["t"]
     validate_time(t, str(path))
     y = np.column_stack([data[c] for c in names])
