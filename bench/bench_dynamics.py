@@ -19,7 +19,7 @@ from pkmdyn import forward_dynamics, inverse_dynamics, load_model, paper_circle
 from pkmdyn.control import paper_plant
 
 
-def best(f, repeat=7):
+def best(f, repeat=15):
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -33,7 +33,7 @@ def main() -> None:
     tr = paper_circle(model, dt=1e-3)
     we = np.r_[model.load_force, model.load_moment]
     n = tr.t.size
-    print(f"paper circle, {n} samples, kinematics + reactions, best / median of 7 runs")
+    print(f"paper circle, {n} samples, kinematics + reactions, best / median of 15 runs")
     rows = {}
     for method in ("tree", "full"):
         for fr in (False, True):

@@ -461,14 +461,14 @@ class _FullLinear:
     def __init__(self, W0, Ws, Wf, m0, ms):
         self.W0, self.Ws, self.Wf, self.m0, self.ms = W0, Ws, Wf, m0, ms
 
-    def evaluate(self, s):
+    def evaluate(self, s, *, forces_only: bool = False):
         N, nj = self.W0.shape[:2]
         if not s.size:
-            return self.W0, self.m0
-        return (
-            self.W0 + (self.Ws.reshape(N, nj * 6, -1) @ s[..., None]).reshape(N, nj, 6),
-            self.m0 + (self.ms @ s[..., None])[..., 0],
-        )
+            W, m = self.W0, self.m0
+        else:
+            W = self.W0 + (self.Ws.reshape(N, nj * 6, -1) @ s[..., None]).reshape(N, nj, 6)
+            m = self.m0 + (self.ms @ s[..., None])[..., 0]
+        return (W[:, :, :3] if forces_only else W), m
 
     def friction(self, s):
         return np.einsum("njis,ns->nji", self.Wf, s)
@@ -528,8 +528,10 @@ def _linear(model, motion, geo, com, inertial, applied, *, method, t, eps, tau_k
 
 
 def _normal_load(model, geo, W: np.ndarray) -> np.ndarray:
-    """Normal load (N, nj) [N] of every joint from its whole reaction (SPEC §4 options)."""
-    load = np.linalg.norm(W[:, :, :3], axis=2)
+    """Normal load (N, nj) [N] of every joint from its whole reaction (SPEC §4 options).
+
+    ``W`` (N, nj, 6) or, when no joint uses ``moment_spacing``, only its forces (N, nj, 3)."""
+    load = np.sqrt(np.einsum("nji,nji->nj", W[:, :, :3], W[:, :, :3]))
     for k, j in enumerate(model.joints):
         spec = j.friction
         if spec is None or j.type != "prismatic":
@@ -623,7 +625,14 @@ def _iterate(
     if laws is None and use_friction:
         laws = laws_from_model(model, eps=eps)
 
-    evaluate = lin.evaluate
+    # inside the loop only the forces are needed (loads, Newton) unless moments enter a load
+    # or every iterate is kept: half the work per iteration
+    full = keep_history or any(
+        j.friction is not None and j.friction.moment_spacing for j in model.joints
+    )
+
+    def evaluate(s):
+        return lin.evaluate(s, forces_only=not full)
 
     s = np.zeros((N, nf))
     if use_friction and s_init is not None:
@@ -682,6 +691,8 @@ def _iterate(
                 f"{change[k]:.3g} after {max_iter} iterations "
                 f"(tolerance {atol:g} + {rtol:g} relative); friction coefficients too large?"
             )
+    if not full:
+        W, _ = lin.evaluate(s)
     tau = mon if tau_known is None else np.broadcast_to(np.asarray(tau_known, float), mon.shape)
     s_sel = np.zeros((nj, nf))
     s_sel[tr.s_joint, np.arange(nf)] = 1.0

@@ -303,17 +303,17 @@ class TreeLinear:
         sub = tr.sub[tre]
         Wconst = np.zeros((N, nj, 6))
         Wconst[:, tre] = np.moveaxis(np.tensordot(sub, R0, axes=(1, 1)), 0, 1)
-        # wrenches' dependence on the unknowns X
-        W_X = np.zeros((N, nj, 6, nu))
+        # wrenches' dependence on the unknowns X = (lambda, y): W = coef (x) C_O lambda + W_Xy y.
+        # Cut joints carry their own multipliers; a tree joint minus the cut wrenches below it.
         cc = c[:, tr.c_joint]
         dirs = np.broadcast_to(tr.c_local, cc.shape)
         F_c = np.where(tr.c_force[None, :, None], dirs, 0.0)
         M_c = np.where(tr.c_force[None, :, None], 0.0, dirs)
-        C_O = np.swapaxes(_at_origin(F_c, M_c, cc), 1, 2)[:, None]  # (N, 1, 6, nl)
+        self.C_O = np.swapaxes(_at_origin(F_c, M_c, cc), 1, 2)  # (N, 6, nl)
         c_sel = np.zeros((nj, nl))
         c_sel[tr.c_joint, np.arange(nl)] = 1.0
-        # cut joints carry their own multipliers; tree joints minus the cut wrenches below them
-        W_X[..., :nl] = (c_sel - tr.kappa[:, tr.c_joint])[None, :, None, :] * C_O
+        self.coef = c_sel - tr.kappa[:, tr.c_joint]  # (nj, nl)
+        self.W_Xy = None
         if K is not None:
             Kf = K[:, :, :3]
             KO = np.concatenate(
@@ -324,14 +324,18 @@ class TreeLinear:
                 ],
                 axis=2,
             )
-            W_X[:, tre, :, nl:] += np.moveaxis(np.tensordot(sub, KO, axes=(1, 1)), 0, 1)
+            self.W_Xy = np.zeros((N, nj, 6, na))
+            self.W_Xy[:, tre] = np.moveaxis(np.tensordot(sub, KO, axes=(1, 1)), 0, 1)
         # free directions of the tree joints as twists at O, gathered into one matrix
         cf = c[:, tr.f_joint]
         u = np.einsum("nfik,fk->nfi", geo.R_ext[:, tr.f_owner], tr.f_local)
         rotf = tr.f_rot[None, :, None]
         twist = np.concatenate([np.where(rotf, cross(cf, u), u), np.where(rotf, u, 0.0)], axis=-1)
         self.twist = twist
-        E_X = np.einsum("nki,nkiu->nku", twist, W_X[:, tr.f_joint])
+        E_X = np.zeros((N, twist.shape[1], nu))
+        E_X[:, :, :nl] = self.coef[tr.f_joint][None] * (twist @ self.C_O)
+        if self.W_Xy is not None:
+            E_X[:, :, nl:] = np.einsum("nki,nkia->nka", twist, self.W_Xy[:, tr.f_joint])
         E0 = np.einsum("nki,nki->nk", twist, Wconst[:, tr.f_joint])
         act = np.flatnonzero(tr.f_act >= 0)
         if tau_known is None:
@@ -348,8 +352,7 @@ class TreeLinear:
         if bad.any():
             raise SingularityError(int(np.argmax(bad)))
         self.X0 = -(self.Einv @ E0[..., None])[..., 0]
-        self.W_X = W_X.reshape(N, nj * 6, nu)
-        self.W0 = _to_centres(Wconst + (self.W_X @ self.X0[..., None]).reshape(N, nj, 6), c)
+        self.W0 = _to_centres(Wconst + self._x_wrench(self.X0[..., None])[..., 0], c)
         # friction: unit wrenches of the scalars at the centres and at O
         rot = tr.s_rot[None, :, None]
         d = geo.s_dir
@@ -357,6 +360,15 @@ class TreeLinear:
         self.fC = np.concatenate([F_s, M_s], axis=-1)
         self.fO = _at_origin(F_s, M_s, c[:, tr.s_joint])
         self._Ws = None
+
+    def _x_wrench(self, X: np.ndarray, rows: int = 6) -> np.ndarray:
+        """Wrenches at O (N, nj, rows, m) of unknowns X (N, nu, m); rows=3: forces only."""
+        nl = self.nl
+        Y = self.C_O[:, :rows, :, None] * X[:, None, :nl, :]  # (N, rows, nl, m)
+        W = np.moveaxis(np.tensordot(self.coef, Y, axes=(1, 2)), 0, 1)
+        if self.W_Xy is not None:
+            W = W + self.W_Xy[:, :, :rows] @ X[:, None, nl:, :]
+        return W
 
     def _unit(self, f: np.ndarray) -> np.ndarray:
         """Per-scalar unit wrenches f (N, nf, 6) placed on their joints: (N, nj, 6, nf)."""
@@ -367,14 +379,14 @@ class TreeLinear:
 
     def _prepare(self) -> None:
         """The wrenches' and unknowns' linear dependence on the friction scalars, once."""
-        N, nj, tr = self.N, self.tr.nj, self.tr
+        tr = self.tr
         fj = self._unit(self.fO)
         g = np.zeros_like(fj)
         g[:, self.cut] = fj[:, self.cut]
         g[:, self.tre] = -np.moveaxis(np.tensordot(self.kap, fj[:, self.cut], axes=(1, 1)), 0, 1)
         e = np.einsum("nki,nkif->nkf", self.twist, (g - fj)[:, tr.f_joint])
         Xs = -(self.Einv @ e)
-        self._Ws = _to_centres((self.W_X @ Xs).reshape(N, nj, 6, -1) + g, self.c)
+        self._Ws = _to_centres(self._x_wrench(Xs) + g, self.c)
         self._ms = Xs[:, self.nl :]
 
     def _per_joint(self, f: np.ndarray) -> np.ndarray:
@@ -385,13 +397,17 @@ class TreeLinear:
         out[:, tr.s_joint[starts]] = np.add.reduceat(f, starts, axis=1)
         return out
 
-    def evaluate(self, s: np.ndarray):
-        """Whole joint wrenches at the centres (N, nj, 6) and the monitored unknowns (N, na)."""
+    def evaluate(self, s: np.ndarray, *, forces_only: bool = False):
+        """Whole joint wrenches at the centres (N, nj, 6) — or only their forces (N, nj, 3) —
+        and the monitored unknowns (N, na), for friction scalars s (N, nf)."""
+        rows = 3 if forces_only else 6
         if not s.size or not s.any():
-            return self.W0, self.X0[:, self.nl :]
+            return self.W0[:, :, :rows], self.X0[:, self.nl :]
         if self._Ws is not None:  # prepared (Newton): one product
             N, nj = self.N, self.tr.nj
-            W = self.W0 + (self._Ws.reshape(N, nj * 6, -1) @ s[..., None]).reshape(N, nj, 6)
+            W = self.W0[:, :, :rows] + (
+                self._Ws[:, :, :rows].reshape(N, nj * rows, -1) @ s[..., None]
+            ).reshape(N, nj, rows)
             return W, self.X0[:, self.nl :] + (self._ms @ s[..., None])[..., 0]
         fj = self._per_joint(self.fO * s[..., None])
         g = np.zeros_like(fj)
@@ -399,8 +415,11 @@ class TreeLinear:
         g[:, self.tre] = -np.moveaxis(np.tensordot(self.kap, fj[:, self.cut], axes=(1, 1)), 0, 1)
         e = np.einsum("nki,nki->nk", self.twist, (g - fj)[:, self.tr.f_joint])
         Xs = -(self.Einv @ e[..., None])
-        W = (self.W_X @ Xs).reshape(self.N, -1, 6) + g
-        return self.W0 + _to_centres(W, self.c), self.X0[:, self.nl :] + Xs[:, self.nl :, 0]
+        mon = self.X0[:, self.nl :] + Xs[:, self.nl :, 0]
+        W = self._x_wrench(Xs, rows)[..., 0] + g[:, :, :rows]
+        if forces_only:  # forces do not depend on the reference point
+            return self.W0[:, :, :3] + W, mon
+        return self.W0 + _to_centres(W, self.c), mon
 
     def friction(self, s: np.ndarray) -> np.ndarray:
         """Friction wrenches of the joints at their centres (N, nj, 6)."""
