@@ -85,6 +85,8 @@ def dynamics_summary(t, first, final, reversals) -> dict:
         )
     out["drive_force_peaks"] = peaks
     out["reversal_times_s"] = reversals
+    act = [final.joints.index(a) for a in final.actuators]
+    out["max_actuator_friction_N"] = float(np.linalg.norm(final.friction[:, act, :3], axis=2).max())
     out["friction_energy_J"] = float(-np.trapezoid(final.friction_power.sum(axis=1), t))
     return out
 
@@ -345,12 +347,12 @@ PAPER_VALUES = {
 REASONS = {
     "iterations": "The paper stops at an engineering tolerance; pkmdyn reports the solve count to "
     "a 1 N change (engineering, comparable) and to round-off (1e-9 N + 1e-12 |tau|).",
-    "drive_limbs": "In pkmdyn U and S friction are moments, and the P-joint (ball-screw) friction "
-    "raises the actuator force, not the force the rod passes on (SPEC §4): the "
-    "joint forces change only through the friction moments. The paper's lumped "
-    "limb adds the friction force to the limb's force balance; its mass "
-    "distribution and inertia (J = m l^2/3) also differ from the SPEC §3 "
-    "assumptions.",
+    "drive_limbs": "In pkmdyn U and S friction are moments, and the ball-screw (P-joint) friction "
+    "force is an action-reaction pair between housing and rod: it raises the actuator force, "
+    "not the force the rod passes on (SPEC §4), so the joint forces change only through the "
+    "friction moments. Here the ball-screw friction force itself peaks at {screw_N:.0f} N, "
+    "the size of the paper's 350 N: the paper's lumped-limb balance (eq. 22) adds it as an "
+    "external force on the limb. Mass distribution and inertia (the paper's J = m l^2/3) also differ.",
     "constrained_limb": "On the paper circle |p| is constant, so the central guide P4 never "
     "slides and has no Coulomb friction (sgn(0) = 0, SPEC §4); the paper's "
     "guide moment f r4 is not applied. Only U4 friction moments remain.",
@@ -441,6 +443,7 @@ def run_paper(
             "reversal_times_s": _flat_reversals(dyn["reversal_times_s"]),
             "reversal_times_by_limb_s": dyn["reversal_times_s"],
             "friction_energy_J": dyn["friction_energy_J"],
+            "max_actuator_friction_N": dyn["max_actuator_friction_N"],
         },
         "control": {
             "max_error_deg": ctrl["max_error_deg"],
@@ -472,7 +475,7 @@ def _comparison(s) -> list[dict]:
             "paper": paper,
             "pkmdyn": ours,
             "unit": unit,
-            "reason": REASONS[reason],
+            "reason": REASONS[reason].format(screw_N=d["max_actuator_friction_N"]),
         }
 
     return [
