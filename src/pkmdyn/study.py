@@ -352,7 +352,8 @@ REASONS = {
     "not the force the rod passes on (SPEC §4), so the joint forces change only through the "
     "friction moments. Here the ball-screw friction force itself peaks at {screw_N:.0f} N, "
     "the size of the paper's 350 N: the paper's lumped-limb balance (eq. 22) adds it as an "
-    "external force on the limb. Mass distribution and inertia (the paper's J = m l^2/3) also differ.",
+    "external force on the limb. Mass distribution and inertia (the paper's J = m l^2/3) "
+    "also differ.",
     "constrained_limb": "On the paper circle |p| is constant, so the central guide P4 never "
     "slides and has no Coulomb friction (sgn(0) = 0, SPEC §4); the paper's "
     "guide moment f r4 is not applied. Only U4 friction moments remain.",
