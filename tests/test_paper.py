@@ -117,6 +117,10 @@ def test_html_references_every_figure(study):
     assert "Paper vs pkmdyn" in html and "Model assumptions" in html
     md = (out / "report.md").read_text()
     assert "| claim | paper | pkmdyn |" in md and "Model assumptions" in md
+    table = [ln for ln in md.splitlines() if ln.startswith("|")]
+    assert len(table) >= 2 + 9
+    for ln in table:  # every table has 5 columns: no stray '|' inside a cell
+        assert ln.count("|") == 6, ln
 
 
 def test_json_agrees_with_csv(study):

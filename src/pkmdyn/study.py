@@ -346,7 +346,7 @@ PAPER_VALUES = {
 
 REASONS = {
     "iterations": "The paper stops at an engineering tolerance; pkmdyn reports the solve count to "
-    "a 1 N change (engineering, comparable) and to round-off (1e-9 N + 1e-12 |tau|).",
+    "a 1 N change (engineering, comparable) and to round-off (1e-9 N + 1e-12 ‖tau‖).",
     "drive_limbs": "In pkmdyn U and S friction are moments, and the ball-screw (P-joint) friction "
     "force is an action-reaction pair between housing and rod: it raises the actuator force, "
     "not the force the rod passes on (SPEC §4), so the joint forces change only through the "
@@ -354,14 +354,14 @@ REASONS = {
     "the size of the paper's 350 N: the paper's lumped-limb balance (eq. 22) adds it as an "
     "external force on the limb. Mass distribution and inertia (the paper's J = m l^2/3) "
     "also differ.",
-    "constrained_limb": "On the paper circle |p| is constant, so the central guide P4 never "
+    "constrained_limb": "On the paper circle ‖p‖ is constant, so the central guide P4 never "
     "slides and has no Coulomb friction (sgn(0) = 0, SPEC §4); the paper's "
     "guide moment f r4 is not applied. Only U4 friction moments remain.",
     "torque": "As above: no P4 sliding friction and no f r4 guide moment; the W4 moments change "
     "only through the U4 and S friction moments.",
     "drive_force": "The paper does not give these peaks; SPEC §3 expects 3.3-4.2 kN "
-    "frictionless. With friction the ball-screw Coulomb term (0.12 |F|) adds "
-    "a step of about 2 x 0.12 |F| at each limb-velocity reversal.",
+    "frictionless. With friction the ball-screw Coulomb term (0.12 ‖F‖) adds "
+    "a step of about 2 x 0.12 ‖F‖ at each limb-velocity reversal.",
     "reversals": "The force steps fall at each limb's velocity reversal; with this geometry and "
     "the 1 Hz circle they are 1/3 period apart per limb (SPEC §6 expects them "
     "elsewhere than the paper's 0.28, 0.45, 0.62, 0.95 s, which the paper ties to a "
@@ -572,8 +572,11 @@ def _report_md(model, s) -> str:
         "",
         "## Load case and trajectory",
         "",
-        f"- Platform centre on the circle x = 0.4 cos 2 pi t, y = 0.4 sin 2 pi t, z = 1.2 m, "
-        f"t in [0, 1] s, sampled every {s['trajectory']['dt_s']:g} s (exact derivatives).",
+        "- Platform centre on the circle x = cx + r cos(2 pi t / T), y = cy + r sin(2 pi t / T), "
+        f"z = cz with (cx, cy, cz) = {s['trajectory']['centre_m']} m, "
+        f"r = {s['trajectory']['radius_m']:g} m, T = {s['trajectory']['period_s']:g} s, over "
+        f"{s['trajectory']['duration_s']:g} s sampled every {s['trajectory']['dt_s']:g} s "
+        "(exact derivatives).",
         f"- Constant external wrench at o: F = {s['load']['force_N']} N, "
         f"M = {s['load']['moment_Nm']} N·m (base frame).",
         f"- Friction dissipated over the circle: {d['friction_energy_J']:.1f} J.",
