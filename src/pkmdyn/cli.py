@@ -94,7 +94,7 @@ def model_show(
         )
     )
     tb = Table(title="bodies (COM and inertia about the COM in the body frame)")
-    for c in ("body", "mass kg", "COM m", "inertia diag kg·m²", "frame", "assumed"):
+    for c in ("body", "mass kg", "COM m", "inertia kg·m² (rows)", "frame", "assumed"):
         tb.add_column(c)
     for b in d["bodies"]:
         inert = np.array(b["inertia_kg_m2"])
@@ -102,7 +102,7 @@ def model_show(
             b["name"],
             f"{b['mass_kg']:.4g}",
             escape(str(np.round(b["com_m"], 5).tolist())),
-            escape(str(np.round(np.diag(inert), 5).tolist())),
+            escape("\n".join(str(r) for r in np.round(inert, 5).tolist())),
             escape(b["frame"]),
             "yes" if any(p["assumed"] for p in b["parts"]) else "",
         )
