@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from pkmdyn import (
     ConvergenceError,
@@ -287,3 +289,30 @@ def test_forward_tree_equals_full(model, circle, paper_wrench):
     )
     assert np.abs(qa - qb).max() / np.abs(qb).max() < 1e-10
     assert np.abs(ra.wrench - rb.wrench).max() / np.abs(rb.wrench).max() < 1e-10
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    q=st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3), st.floats(1.05, 1.4)),
+    qd=st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-0.5, 0.5)),
+    qdd=st.tuples(st.floats(-20, 20), st.floats(-20, 20), st.floats(-5, 5)),
+    load=st.floats(0.0, 3.0),
+)
+def test_equilibrium_and_power_over_random_states(model, q, qd, qdd, load):
+    """Random poses, velocities, accelerations and load scales: every member in equilibrium
+    (1e-10 relative), friction dissipates, and the power balance closes (1e-9 relative)."""
+    from pkmdyn import mechanism_for
+
+    q, qd, qdd = (np.array([x]) for x in (q, qd, qdd))
+    w = load * np.array([200.0, 200.0, 200.0, 50.0, 50.0, 50.0])
+    kin = mechanism_for(model).inverse(q, qd, qdd)
+    r = solve_reactions(model, kin.bodies, wrench_ext=w)
+    res = equilibrium_residual(model, kin.bodies, r, wrench_ext=w)
+    assert np.abs(res).max() / np.abs(r.wrench).max() < 1e-10
+    assert (r.friction_power <= 0.0).all()
+    dek, dep = _energy_rates(model, kin.bodies)
+    plat = model.body_index("platform")
+    p_ext = kin.bodies.v[:, plat] @ w[:3] + kin.bodies.w[:, plat] @ w[3:]
+    lhs = r.drive_power.sum(axis=1) + p_ext + r.friction_power.sum(axis=1)
+    scale = np.abs(r.drive_power).sum() + np.abs(dek + dep).max() + 1.0
+    assert np.abs(lhs - (dek + dep)).max() / scale < 1e-9

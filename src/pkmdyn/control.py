@@ -152,13 +152,18 @@ def paper_plant(
     stribeck_ratio: float = 1.3,
     v_s: float = 0.005,
     v_r: float = 1e-3,
-    **kwargs,
+    noise: float = 0.0,
+    quantisation: float = 0.0,
+    seed: int = 0,
 ) -> Plant:
-    """The SPEC §5 default plant: mu_c x1.1, Stribeck rise to 1.3x at v_s, tanh(v / v_r)."""
+    """The SPEC §5 default plant: mu_c x1.1, Stribeck rise to 1.3x at v_s, tanh(v / v_r).
+
+    noise, quantisation, seed : see :class:`Plant`.
+    """
     laws = laws_from_model(
         model, mu_scale=mu_scale, stribeck_ratio=stribeck_ratio, v_s=v_s, v_r=v_r
     )
-    return Plant(model=model, laws=laws, **kwargs)
+    return Plant(model=model, laws=laws, noise=noise, quantisation=quantisation, seed=seed)
 
 
 # ------------------------------------------------------------------------------------------

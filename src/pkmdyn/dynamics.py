@@ -38,7 +38,12 @@ def inverse_dynamics(
     laws=None,
     keep_history: bool = False,
     t=None,
-    **options,
+    method: str = "tree",
+    rtol: float = 1e-12,
+    atol: float = 1e-9,
+    engineering_tol: float = 1.0,
+    max_iter: int = 100,
+    eps: float = 1e-9,
 ) -> ReactionResult:
     """Actuator forces and every joint's reaction at (q, qd, qdd), N samples.
 
@@ -48,7 +53,8 @@ def inverse_dynamics(
         Generalised coordinates and derivatives [rad, rad, m; per s; per s²].
     wrench_ext : ndarray (N, 6) or (6,), optional
         External wrench on the load body at its origin, base frame [N, N·m].
-    friction, laws, keep_history, t, options : see :func:`pkmdyn.reactions.solve_reactions`.
+    friction, laws, keep_history, t, method, rtol, atol, engineering_tol, max_iter, eps :
+        see :func:`pkmdyn.reactions.solve_reactions`.
     """
     mech = mechanism_for(model)
     kin = mech.inverse(q, qd, qdd)
@@ -60,7 +66,12 @@ def inverse_dynamics(
         laws=laws,
         keep_history=keep_history,
         t=t,
-        **options,
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        engineering_tol=engineering_tol,
+        max_iter=max_iter,
+        eps=eps,
     )
 
 
@@ -181,7 +192,22 @@ def generalised_friction(model, q, friction_wrench) -> np.ndarray:
 
 
 def forward_dynamics(
-    model, q, qd, tau, *, wrench_ext=None, friction: bool = True, laws=None, t=None, **options
+    model,
+    q,
+    qd,
+    tau,
+    *,
+    wrench_ext=None,
+    friction: bool = True,
+    laws=None,
+    t=None,
+    method: str = "tree",
+    rtol: float = 1e-12,
+    atol: float = 1e-12,
+    max_iter: int = 100,
+    eps: float = 1e-9,
+    s_init=None,
+    newton: bool = True,
 ):
     """Generalised accelerations (N, nq) and every reaction from the actuator forces.
 
@@ -191,7 +217,8 @@ def forward_dynamics(
     tau : ndarray (N, 3) actuator forces [N].
     laws : dict, optional
         Friction laws (e.g. the plant's "true" laws with a regularised sign); default the model's.
-    options : passed to :func:`pkmdyn.reactions.solve_forward` (rtol, atol, s_init, ...).
+    t, method, rtol, atol, max_iter, eps, s_init, newton :
+        see :func:`pkmdyn.reactions.solve_forward`.
 
     Returns
     -------
@@ -210,5 +237,19 @@ def forward_dynamics(
         model, BodyMotion(*(getattr(bm, f)[N:] for f in ("R", "r", "v", "a", "w", "wd"))), N, n
     )
     return solve_forward(
-        model, bias, Jcom, tau, wrench_ext=wrench_ext, friction=friction, laws=laws, t=t, **options
+        model,
+        bias,
+        Jcom,
+        tau,
+        wrench_ext=wrench_ext,
+        friction=friction,
+        laws=laws,
+        t=t,
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        max_iter=max_iter,
+        eps=eps,
+        s_init=s_init,
+        newton=newton,
     )

@@ -157,11 +157,21 @@ def make_law(
     return CoulombViscous(radius=radius, eps=eps, v_r=v_r, mu_c=mu_c, mu_v=spec.mu_v)
 
 
-def laws_from_model(model, **kwargs) -> dict[str, FrictionLaw]:
-    """Every joint's law (joints without friction are left out); kwargs go to :func:`make_law`."""
+def laws_from_model(
+    model,
+    *,
+    eps: float = 1e-9,
+    v_r: float | None = None,
+    mu_scale: float = 1.0,
+    stribeck_ratio: float | None = None,
+    v_s: float | None = None,
+) -> dict[str, FrictionLaw]:
+    """Every joint's law (joints without friction are left out); options as :func:`make_law`."""
     out = {}
     for j in model.joints:
-        law = make_law(j, **kwargs)
+        law = make_law(
+            j, eps=eps, v_r=v_r, mu_scale=mu_scale, stribeck_ratio=stribeck_ratio, v_s=v_s
+        )
         if law is not None:
             out[j.name] = law
     return out
