@@ -476,6 +476,9 @@ class _FullLinear:
     def force_jacobian(self):
         return self.Ws[:, :, :3]
 
+    def force_map(self):
+        return self.W0[:, :, :3], self.Ws[:, :, :3], self.m0, self.ms
+
 
 def _linear(model, motion, geo, com, inertial, applied, *, method, t, eps, tau_known=None, K=None):
     """The linear part of the reaction problem for given friction scalars, by the tree
@@ -631,8 +634,18 @@ def _iterate(
         j.friction is not None and j.friction.moment_spacing for j in model.joints
     )
 
-    def evaluate(s):
-        return lin.evaluate(s, forces_only=not full)
+    if full:
+
+        def evaluate(s):
+            return lin.evaluate(s)
+    else:
+        F0, G, m0, ms = lin.force_map()
+        Gf = G.reshape(N, nj * 3, -1)
+
+        def evaluate(s):
+            if not s.size:
+                return F0, m0
+            return (F0 + (Gf @ s[..., None]).reshape(N, nj, 3), m0 + (ms @ s[..., None])[..., 0])
 
     s = np.zeros((N, nf))
     if use_friction and s_init is not None:

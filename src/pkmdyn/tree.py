@@ -302,7 +302,7 @@ class TreeLinear:
         R0 = _at_origin(Rb[..., :3], Rb[..., 3:], com)
         sub = tr.sub[tre]
         Wconst = np.zeros((N, nj, 6))
-        Wconst[:, tre] = np.moveaxis(np.tensordot(sub, R0, axes=(1, 1)), 0, 1)
+        Wconst[:, tre] = sub @ R0
         # wrenches' dependence on the unknowns X = (lambda, y): W = coef (x) C_O lambda + W_Xy y.
         # Cut joints carry their own multipliers; a tree joint minus the cut wrenches below it.
         cc = c[:, tr.c_joint]
@@ -359,13 +359,23 @@ class TreeLinear:
         F_s, M_s = np.where(rot, 0.0, d), np.where(rot, d, 0.0)
         self.fC = np.concatenate([F_s, M_s], axis=-1)
         self.fO = _at_origin(F_s, M_s, c[:, tr.s_joint])
+        nf = tr.s_joint.size
+        self.s_sel = np.zeros((nj, nf))  # friction scalar -> its joint
+        self.s_sel[tr.s_joint, np.arange(nf)] = 1.0
+        self.g_sel = np.zeros((nj, nj))  # joint friction -> s-part of the whole wrenches at O
+        self.g_sel[cut, cut] = 1.0
+        self.g_sel[np.ix_(tre, cut)] = -self.kap
         self._Ws = None
 
     def _x_wrench(self, X: np.ndarray, rows: int = 6) -> np.ndarray:
         """Wrenches at O (N, nj, rows, m) of unknowns X (N, nu, m); rows=3: forces only."""
         nl = self.nl
-        Y = self.C_O[:, :rows, :, None] * X[:, None, :nl, :]  # (N, rows, nl, m)
-        W = np.moveaxis(np.tensordot(self.coef, Y, axes=(1, 2)), 0, 1)
+        if X.shape[-1] == 1:  # (N, rows, nl) @ (nl, nj): one broadcast product
+            Y = self.C_O[:, :rows] * X[:, None, :nl, 0]
+            W = np.swapaxes(Y @ self.coef.T, 1, 2)[..., None]
+        else:
+            Y = self.C_O[:, :rows, :, None] * X[:, None, :nl, :]  # (N, rows, nl, m)
+            W = np.moveaxis(np.tensordot(self.coef, Y, axes=(1, 2)), 0, 1)
         if self.W_Xy is not None:
             W = W + self.W_Xy[:, :, :rows] @ X[:, None, nl:, :]
         return W
@@ -391,11 +401,7 @@ class TreeLinear:
 
     def _per_joint(self, f: np.ndarray) -> np.ndarray:
         """Sum per-scalar wrenches f (N, nf, 6) onto their joints -> (N, nj, 6)."""
-        tr = self.tr
-        out = np.zeros((self.N, tr.nj, 6))
-        starts = np.flatnonzero(np.r_[True, np.diff(tr.s_joint) != 0])
-        out[:, tr.s_joint[starts]] = np.add.reduceat(f, starts, axis=1)
-        return out
+        return self.s_sel @ f  # (nj, nf) @ (N, nf, 6): one broadcast product, fastest here
 
     def evaluate(self, s: np.ndarray, *, forces_only: bool = False):
         """Whole joint wrenches at the centres (N, nj, 6) — or only their forces (N, nj, 3) —
@@ -410,9 +416,7 @@ class TreeLinear:
             ).reshape(N, nj, rows)
             return W, self.X0[:, self.nl :] + (self._ms @ s[..., None])[..., 0]
         fj = self._per_joint(self.fO * s[..., None])
-        g = np.zeros_like(fj)
-        g[:, self.cut] = fj[:, self.cut]
-        g[:, self.tre] = -np.moveaxis(np.tensordot(self.kap, fj[:, self.cut], axes=(1, 1)), 0, 1)
+        g = self.g_sel @ fj  # cut joints: their friction; tree joints: minus the cut's below
         e = np.einsum("nki,nki->nk", self.twist, (g - fj)[:, self.tr.f_joint])
         Xs = -(self.Einv @ e[..., None])
         mon = self.X0[:, self.nl :] + Xs[:, self.nl :, 0]
@@ -421,12 +425,26 @@ class TreeLinear:
             return self.W0[:, :, :3] + W, mon
         return self.W0 + _to_centres(W, self.c), mon
 
+    def force_map(self):
+        """Joint forces and monitored unknowns as explicit affine maps of the friction scalars:
+        F = F0 + G s (N, nj, 3) and mon = m0 + ms s. Built with small products only (the
+        friction enters the equations through one (N, nfree, nf) matrix)."""
+        if getattr(self, "_fmap", None) is None:
+            tr, nl = self.tr, self.nl
+            C = (self.g_sel - np.eye(tr.nj)) @ self.s_sel  # (nj, nf)
+            A = C[tr.f_joint][None] * (self.twist @ np.swapaxes(self.fO, 1, 2))  # (N, nfree, nf)
+            Xs = -(self.Einv @ A)  # (N, nu, nf)
+            G = self._x_wrench(Xs, 3)  # (N, nj, 3, nf)
+            G += (self.g_sel @ self.s_sel)[None, :, None, :] * np.swapaxes(self.fO[:, :, :3], 1, 2)[
+                :, None
+            ]
+            self._fmap = (self.W0[:, :, :3], G, self.X0[:, nl:], Xs[:, nl:])
+        return self._fmap
+
     def friction(self, s: np.ndarray) -> np.ndarray:
         """Friction wrenches of the joints at their centres (N, nj, 6)."""
         return self._per_joint(self.fC * s[..., None])
 
     def force_jacobian(self) -> np.ndarray:
         """d(joint forces)/d(friction scalars) (N, nj, 3, nf)."""
-        if self._Ws is None:
-            self._prepare()
-        return self._Ws[:, :, :3]
+        return self.force_map()[1]
