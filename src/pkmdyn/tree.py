@@ -365,7 +365,7 @@ class TreeLinear:
         self.g_sel = np.zeros((nj, nj))  # joint friction -> s-part of the whole wrenches at O
         self.g_sel[cut, cut] = 1.0
         self.g_sel[np.ix_(tre, cut)] = -self.kap
-        self._Ws = None
+        self._fmap = None
 
     def _x_wrench(self, X: np.ndarray, rows: int = 6) -> np.ndarray:
         """Wrenches at O (N, nj, rows, m) of unknowns X (N, nu, m); rows=3: forces only."""
@@ -380,25 +380,6 @@ class TreeLinear:
             W = W + self.W_Xy[:, :, :rows] @ X[:, None, nl:, :]
         return W
 
-    def _unit(self, f: np.ndarray) -> np.ndarray:
-        """Per-scalar unit wrenches f (N, nf, 6) placed on their joints: (N, nj, 6, nf)."""
-        tr = self.tr
-        out = np.zeros((self.N, tr.nj, 6, tr.s_joint.size))
-        out[:, tr.s_joint, :, np.arange(tr.s_joint.size)] = np.moveaxis(f, 1, 0)
-        return out
-
-    def _prepare(self) -> None:
-        """The wrenches' and unknowns' linear dependence on the friction scalars, once."""
-        tr = self.tr
-        fj = self._unit(self.fO)
-        g = np.zeros_like(fj)
-        g[:, self.cut] = fj[:, self.cut]
-        g[:, self.tre] = -np.moveaxis(np.tensordot(self.kap, fj[:, self.cut], axes=(1, 1)), 0, 1)
-        e = np.einsum("nki,nkif->nkf", self.twist, (g - fj)[:, tr.f_joint])
-        Xs = -(self.Einv @ e)
-        self._Ws = _to_centres(self._x_wrench(Xs) + g, self.c)
-        self._ms = Xs[:, self.nl :]
-
     def _per_joint(self, f: np.ndarray) -> np.ndarray:
         """Sum per-scalar wrenches f (N, nf, 6) onto their joints -> (N, nj, 6)."""
         return self.s_sel @ f  # (nj, nf) @ (N, nf, 6): one broadcast product, fastest here
@@ -409,12 +390,6 @@ class TreeLinear:
         rows = 3 if forces_only else 6
         if not s.size or not s.any():
             return self.W0[:, :, :rows], self.X0[:, self.nl :]
-        if self._Ws is not None:  # prepared (Newton): one product
-            N, nj = self.N, self.tr.nj
-            W = self.W0[:, :, :rows] + (
-                self._Ws[:, :, :rows].reshape(N, nj * rows, -1) @ s[..., None]
-            ).reshape(N, nj, rows)
-            return W, self.X0[:, self.nl :] + (self._ms @ s[..., None])[..., 0]
         fj = self._per_joint(self.fO * s[..., None])
         g = self.g_sel @ fj  # cut joints: their friction; tree joints: minus the cut's below
         e = np.einsum("nki,nki->nk", self.twist, (g - fj)[:, self.tr.f_joint])
@@ -429,7 +404,7 @@ class TreeLinear:
         """Joint forces and monitored unknowns as explicit affine maps of the friction scalars:
         F = F0 + G s (N, nj, 3) and mon = m0 + ms s. Built with small products only (the
         friction enters the equations through one (N, nfree, nf) matrix)."""
-        if getattr(self, "_fmap", None) is None:
+        if self._fmap is None:
             tr, nl = self.tr, self.nl
             C = (self.g_sel - np.eye(tr.nj)) @ self.s_sel  # (nj, nf)
             A = C[tr.f_joint][None] * (self.twist @ np.swapaxes(self.fO, 1, 2))  # (N, nfree, nf)
