@@ -264,6 +264,16 @@ def _to_centres(W: np.ndarray, c: np.ndarray) -> np.ndarray:
     return out
 
 
+def _inverse(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Batched inverse and its 1-norm condition number (inf where singular)."""
+    try:
+        inv = np.linalg.inv(E)
+    except np.linalg.LinAlgError:
+        inv = np.full_like(E, np.nan)
+    cond = np.abs(E).sum(axis=1).max(axis=1) * np.abs(inv).sum(axis=1).max(axis=1)
+    return inv, cond
+
+
 class TreeLinear:
     """The member equations reduced by the spanning tree, for given friction scalars s.
 
@@ -339,15 +349,21 @@ class TreeLinear:
         E0 = np.einsum("nki,nki->nk", twist, Wconst[:, tr.f_joint])
         act = np.flatnonzero(tr.f_act >= 0)
         if tau_known is None:
+            # inverse mode: E = [[A, 0], [B, -I]] (rows: free / actuated directions, columns:
+            # cut multipliers / actuator forces), so E^-1 = [[A^-1, 0], [B A^-1, -I]]
             E_X[:, act, nl + tr.f_act[act]] -= 1.0
+            free = np.flatnonzero(tr.f_act < 0)
+            Asys = E_X[:, free][:, :, :nl]
+            Ainv, cond = _inverse(Asys)
+            self.Einv = np.zeros_like(E_X)
+            self.Einv[:, :nl, free] = Ainv
+            self.Einv[:, nl + tr.f_act[act], :] = np.einsum(
+                "nal,nlk->nak", E_X[:, act][:, :, :nl], self.Einv[:, :nl, :]
+            )
+            self.Einv[:, nl + tr.f_act[act], act] -= 1.0
         else:
             E0[:, act] -= np.asarray(tau_known, float)[:, tr.f_act[act]]
-        try:
-            self.Einv = np.linalg.inv(E_X)
-        except np.linalg.LinAlgError:
-            self.Einv = np.full_like(E_X, np.nan)
-        # 1-norm condition number (cheap); singular poses fail loudly
-        cond = np.abs(E_X).sum(axis=1).max(axis=1) * np.abs(self.Einv).sum(axis=1).max(axis=1)
+            self.Einv, cond = _inverse(E_X)
         bad = ~np.isfinite(cond) | (cond > 1e13)
         if bad.any():
             raise SingularityError(int(np.argmax(bad)))
