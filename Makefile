@@ -17,7 +17,7 @@ demo: $(BIN)/.installed
 	$(BIN)/pkmdyn paper --out $(OUT)
 
 test: $(BIN)/.installed
-	$(BIN)/ruff check src tests bench
+	$(BIN)/ruff check src tests bench examples
 	$(BIN)/python -m pytest -q
 
 bench: $(BIN)/.installed
