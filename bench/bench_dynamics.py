@@ -33,6 +33,9 @@ def main() -> None:
     tr = paper_circle(model, dt=1e-3)
     we = np.r_[model.load_force, model.load_moment]
     n = tr.t.size
+    t_end = time.perf_counter() + 1.0  # warm up (CPU clocks, caches) before timing anything
+    while time.perf_counter() < t_end:
+        inverse_dynamics(model, tr.q, tr.qd, tr.qdd, wrench_ext=we)
     print(f"paper circle, {n} samples, kinematics + reactions, best / median of 15 runs")
     rows = {}
     for method in ("tree", "full"):

@@ -316,3 +316,33 @@ def test_equilibrium_and_power_over_random_states(model, q, qd, qdd, load):
     lhs = r.drive_power.sum(axis=1) + p_ext + r.friction_power.sum(axis=1)
     scale = np.abs(r.drive_power).sum() + np.abs(dek + dep).max() + 1.0
     assert np.abs(lhs - (dek + dep)).max() / scale < 1e-9
+
+
+def test_blocks_of_samples_give_the_same_result(model, circle, paper_wrench):
+    args = (model, circle.q, circle.qd, circle.qdd)
+    a = inverse_dynamics(*args, wrench_ext=paper_wrench, chunk=10_000)
+    b = inverse_dynamics(*args, wrench_ext=paper_wrench, chunk=64, t=circle.t)
+    for f in ("tau", "wrench", "friction", "load", "friction_power", "iterations"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+
+
+def test_non_convergence_names_the_global_sample(model, circle, paper_wrench):
+    laws = {
+        k: CoulombViscous(radius=v.radius, mu_c=5.0, mu_v=0.02)
+        for k, v in laws_from_model(model).items()
+    }
+    with pytest.raises(ConvergenceError) as err:
+        inverse_dynamics(
+            model,
+            circle.q,
+            circle.qd,
+            circle.qdd,
+            wrench_ext=paper_wrench,
+            laws=laws,
+            t=circle.t,
+            max_iter=30,
+            chunk=50,
+        )
+    msg = str(err.value)
+    k = int(msg.split("sample ")[1].split()[0])
+    assert f"(t = {circle.t[k]:.6g} s)" in msg

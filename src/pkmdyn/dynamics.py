@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kinematics import BodyMotion, cross, mechanism_for
-from .reactions import ReactionResult, solve_forward, solve_reactions
+from .reactions import ReactionResult, concatenate, solve_forward, solve_reactions
 from .tree import geometry
 
 __all__ = [
@@ -44,6 +44,7 @@ def inverse_dynamics(
     engineering_tol: float = 1.0,
     max_iter: int = 100,
     eps: float = 1e-9,
+    chunk: int = 256,
 ) -> ReactionResult:
     """Actuator forces and every joint's reaction at (q, qd, qdd), N samples.
 
@@ -55,24 +56,39 @@ def inverse_dynamics(
         External wrench on the load body at its origin, base frame [N, N·m].
     friction, laws, keep_history, t, method, rtol, atol, engineering_tol, max_iter, eps :
         see :func:`pkmdyn.reactions.solve_reactions`.
+    chunk : int
+        Samples per block (kinematics and reactions); one block with ``keep_history``.
     """
     mech = mechanism_for(model)
-    kin = mech.inverse(q, qd, qdd)
-    return solve_reactions(
-        model,
-        kin.bodies,
-        wrench_ext=wrench_ext,
-        friction=friction,
-        laws=laws,
-        keep_history=keep_history,
-        t=t,
-        method=method,
-        rtol=rtol,
-        atol=atol,
-        engineering_tol=engineering_tol,
-        max_iter=max_iter,
-        eps=eps,
-    )
+    q, qd, qdd = (np.atleast_2d(np.asarray(x, float)) for x in (q, qd, qdd))
+    N = q.shape[0]
+    we = None if wrench_ext is None else np.asarray(wrench_ext, float)
+    # blocks of samples that stay in cache, kinematics included, are measurably faster; with
+    # keep_history one block, so that every iteration is kept for every sample
+    step = N if (keep_history or N <= chunk) else chunk
+    parts = []
+    for a in range(0, N, step):
+        b = min(a + step, N)
+        kin = mech.inverse(q[a:b], qd[a:b], qdd[a:b])
+        parts.append(
+            solve_reactions(
+                model,
+                kin.bodies,
+                wrench_ext=we[a:b] if (we is not None and we.ndim == 2) else we,
+                friction=friction,
+                laws=laws,
+                keep_history=keep_history,
+                t=None if t is None else t[a:b],
+                method=method,
+                rtol=rtol,
+                atol=atol,
+                engineering_tol=engineering_tol,
+                max_iter=max_iter,
+                eps=eps,
+                sample_offset=a,
+            )
+        )
+    return parts[0] if len(parts) == 1 else concatenate(parts)
 
 
 def _stack_unit_velocities(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -29,6 +29,7 @@ __all__ = [
     "Layout",
     "ReactionResult",
     "body_wrenches",
+    "concatenate",
     "equilibrium_residual",
     "joint_frames",
     "layout",
@@ -393,6 +394,7 @@ def solve_reactions(
     eps: float = 1e-9,
     keep_history: bool = False,
     t=None,
+    sample_offset: int = 0,
 ) -> ReactionResult:
     """Actuator forces and every joint's reaction for N samples, friction iterated to convergence.
 
@@ -423,6 +425,8 @@ def solve_reactions(
         Keep every iteration's tau and wrenches.
     t : ndarray (N,), optional
         Sample times [s], only for error messages.
+    sample_offset : int
+        Index of the first sample within a larger run, for error messages.
 
     Raises
     ------
@@ -431,9 +435,46 @@ def solve_reactions(
     ConvergenceError
         The friction iteration did not converge (message names the worst sample and time).
     """
+    return _solve_block(
+        model,
+        motion,
+        wrench_ext,
+        friction=friction,
+        laws=laws,
+        method=method,
+        rtol=rtol,
+        atol=atol,
+        engineering_tol=engineering_tol,
+        max_iter=max_iter,
+        eps=eps,
+        keep_history=keep_history,
+        t=t,
+        offset=sample_offset,
+    )
+
+
+def _solve_block(
+    model,
+    motion,
+    wrench_ext,
+    *,
+    friction,
+    laws,
+    method,
+    rtol,
+    atol,
+    engineering_tol,
+    max_iter,
+    eps,
+    keep_history,
+    t,
+    offset=0,
+):
     com, inertial, applied = body_wrenches(model, motion, wrench_ext)
     geo = geometry(model, motion, eps=eps)
-    lin = _linear(model, motion, geo, com, inertial, applied, method=method, t=t, eps=eps)
+    lin = _linear(
+        model, motion, geo, com, inertial, applied, method=method, t=t, eps=eps, offset=offset
+    )
     result, _ = _iterate(
         model,
         geo,
@@ -447,12 +488,28 @@ def solve_reactions(
         eps=eps,
         keep_history=keep_history,
         t=t,
+        offset=offset,
     )
     return result
 
 
-def _where(t, k):
-    return f" (t = {t[k]:.6g} s)" if t is not None else ""
+def concatenate(parts: list[ReactionResult]) -> ReactionResult:
+    """One ReactionResult from results of consecutive blocks of samples (history dropped)."""
+    first = parts[0]
+    fields = {}
+    for f in dataclasses.fields(ReactionResult):
+        v = getattr(first, f.name)
+        if isinstance(v, np.ndarray):
+            fields[f.name] = np.concatenate([getattr(p, f.name) for p in parts], axis=0)
+        else:
+            fields[f.name] = v
+    fields["history"] = ()
+    return ReactionResult(**fields)
+
+
+def _where(t, k, offset=0):
+    """' at sample k (t = ...)' for messages; k is block-local, offset the block's start."""
+    return f"sample {k + offset}" + (f" (t = {t[k]:.6g} s)" if t is not None else "")
 
 
 class _FullLinear:
@@ -480,7 +537,9 @@ class _FullLinear:
         return self.W0[:, :, :3], self.Ws[:, :, :3], self.m0, self.ms
 
 
-def _linear(model, motion, geo, com, inertial, applied, *, method, t, eps, tau_known=None, K=None):
+def _linear(
+    model, motion, geo, com, inertial, applied, *, method, t, eps, tau_known=None, K=None, offset=0
+):
     """The linear part of the reaction problem for given friction scalars, by the tree
     elimination (default) or by the assembled member-by-member system."""
     if method == "tree":
@@ -488,9 +547,7 @@ def _linear(model, motion, geo, com, inertial, applied, *, method, t, eps, tau_k
             return TreeLinear(model, geo, com, inertial, applied, tau_known=tau_known, K=K)
         except SingularityError as exc:
             k = int(exc.args[0])
-            raise SingularityError(
-                f"reaction system singular at sample {k}{_where(t, k)}"
-            ) from None
+            raise SingularityError(f"reaction system singular at {_where(t, k, offset)}") from None
     if method != "full":
         raise ValueError(f"unknown method '{method}' (known: tree, full)")
     lay = layout(model)
@@ -509,7 +566,7 @@ def _linear(model, motion, geo, com, inertial, applied, *, method, t, eps, tau_k
     except np.linalg.LinAlgError:
         cond = np.linalg.cond(A)
         k = int(np.argmax(~np.isfinite(cond) | (cond > 1e14)))
-        raise SingularityError(f"reaction system singular at sample {k}{_where(t, k)}") from None
+        raise SingularityError(f"reaction system singular at {_where(t, k, offset)}") from None
     BX, BS = _wrench_maps(lay, frames, N)
     nj = len(lay.slots)
     X0, Xs = Y[:, :, 0], -Y[:, :, 1:]
@@ -613,6 +670,7 @@ def _iterate(
     tau_known=None,
     s_init=None,
     newton=False,
+    offset=0,
 ):
     """The friction iteration (SPEC §4) on the linear problem ``lin`` (W(s), mon(s)).
 
@@ -700,7 +758,7 @@ def _iterate(
         if not done.all():
             k = int(np.argmax(np.where(done, -np.inf, change)))
             raise ConvergenceError(
-                f"friction iteration did not converge at sample {k}{_where(t, k)}: change "
+                f"friction iteration did not converge at {_where(t, k, offset)}: change "
                 f"{change[k]:.3g} after {max_iter} iterations "
                 f"(tolerance {atol:g} + {rtol:g} relative); friction coefficients too large?"
             )
