@@ -389,9 +389,10 @@ class TreeLinear:
         if X.shape[-1] == 1:  # (N, rows, nl) @ (nl, nj): one broadcast product
             Y = self.C_O[:, :rows] * X[:, None, :nl, 0]
             W = np.swapaxes(Y @ self.coef.T, 1, 2)[..., None]
-        else:
-            Y = self.C_O[:, :rows, :, None] * X[:, None, :nl, :]  # (N, rows, nl, m)
-            W = np.moveaxis(np.tensordot(self.coef, Y, axes=(1, 2)), 0, 1)
+        else:  # (nj, nl) @ (N, nl, rows * m)
+            N, m = X.shape[0], X.shape[-1]
+            Z = np.swapaxes(self.C_O[:, :rows], 1, 2)[..., None] * X[:, :nl, None, :]
+            W = (self.coef @ Z.reshape(N, nl, rows * m)).reshape(N, -1, rows, m)
         if self.W_Xy is not None:
             W = W + self.W_Xy[:, :, :rows] @ X[:, None, nl:, :]
         return W
