@@ -156,3 +156,15 @@ def test_paper_circle_inside_limits_and_reversals(model, circle, mech):
 
 def test_singularity_measure_positive_on_circle(mech, circle):
     assert mech.singularity_measure(circle.q).min() > 0.1
+
+
+def test_joint_centres(model, mech, circle):
+    k = mech.inverse(circle.q, circle.qd, circle.qdd)
+    c = mech.joint_centres(k)
+    for i in range(3):
+        np.testing.assert_allclose(c[:, model.joint_index(f"S{i + 1}")], k.A[:, i], atol=1e-15)
+        np.testing.assert_allclose(c[:, model.joint_index(f"U{i + 1}")], mech.B[i], atol=1e-15)
+        p = c[:, model.joint_index(f"P{i + 1}")]  # 0.60 m along the limb from B_i
+        np.testing.assert_allclose(p, mech.B[i] + 0.6 * k.e[:, i], atol=1e-14)
+    np.testing.assert_allclose(c[:, model.joint_index("W4")], k.p, atol=1e-15)
+    np.testing.assert_allclose(c[:, model.joint_index("U4")], 0.0, atol=0)

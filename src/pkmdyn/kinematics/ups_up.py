@@ -297,6 +297,12 @@ class UpsUp:
             bodies=BodyMotion(R=Rb, r=rb, v=vb, a=ab, w=wbod, wd=wdbod),
         )
 
+    def joint_centres(self, kin: Kinematics) -> np.ndarray:
+        """Every joint's centre (N, nj, 3) [m], base frame, in the model's joint order."""
+        from ..tree import geometry
+
+        return geometry(self.model, kin.bodies).centre
+
     # ------------------------------------------------------------------------------------
     def limb_lengths(self, q) -> np.ndarray:
         """Driving limb lengths l_i = |A_i - B_i| (N, 3) [m] at poses q (N, 3)."""
