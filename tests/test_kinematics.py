@@ -163,8 +163,9 @@ def test_joint_centres(model, mech, circle):
     c = mech.joint_centres(k)
     for i in range(3):
         np.testing.assert_allclose(c[:, model.joint_index(f"S{i + 1}")], k.A[:, i], atol=1e-15)
-        np.testing.assert_allclose(c[:, model.joint_index(f"U{i + 1}")], mech.B[i], atol=1e-15)
+        u = c[:, model.joint_index(f"U{i + 1}")]
+        np.testing.assert_allclose(u, np.broadcast_to(mech.B[i], u.shape), atol=1e-15)
         p = c[:, model.joint_index(f"P{i + 1}")]  # 0.60 m along the limb from B_i
         np.testing.assert_allclose(p, mech.B[i] + 0.6 * k.e[:, i], atol=1e-14)
     np.testing.assert_allclose(c[:, model.joint_index("W4")], k.p, atol=1e-15)
-    np.testing.assert_allclose(c[:, model.joint_index("U4")], 0.0, atol=0)
+    assert not c[:, model.joint_index("U4")].any()
