@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 from .errors import ModelError
 
 __all__ = [
+    "JOINT_CONSTRAINTS",
     "JOINT_TYPES",
     "Body",
     "FrictionSpec",
@@ -41,6 +42,8 @@ __all__ = [
 
 GROUND = "base"
 JOINT_TYPES = ("universal", "prismatic", "spherical", "weld", "revolute")
+#: constraint-reaction unknowns of each joint type (an actuated joint adds its actuator force)
+JOINT_CONSTRAINTS = {"universal": 4, "prismatic": 5, "spherical": 3, "weld": 6, "revolute": 5}
 
 Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 

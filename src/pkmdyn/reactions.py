@@ -10,19 +10,24 @@ Newton-Euler equations about the body's COM (base-frame components)::
 with W_j = C_j lambda_j + a_j tau_j + f_j the whole wrench that joint j's parent exerts on its
 child at the joint centre c_j: constraint reaction (basis C_j), actuator force tau_j along the axis
 (actuated prismatic joints) and friction f_j. T(d) = [[I, 0], [d x, I]] moves a wrench.
-All samples are solved at once (batched LU); friction is iterated with the reactions (SPEC §4).
+
+Two ways to the one solution, both batched over samples: ``method="full"`` assembles these
+6 nb equations (the paper's disassembly method, 54 x 54 for LOMP) and solves them by LU;
+``method="tree"`` (default, :mod:`pkmdyn.tree`) eliminates them along a spanning tree. The
+friction is then iterated with the reactions (SPEC §4).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import ConvergenceError, SingularityError
 from .friction import FrictionLaw, laws_from_model, screw_torque
 from .kinematics import BodyMotion, cross, dot
+from .model import JOINT_CONSTRAINTS
 from .tree import TreeLinear, geometry, tree
 
 __all__ = [
@@ -36,9 +41,6 @@ __all__ = [
     "solve_forward",
     "solve_reactions",
 ]
-
-# number of constraint unknowns per joint type (not counting the actuator force)
-_NCON = {"universal": 4, "prismatic": 5, "spherical": 3, "weld": 6, "revolute": 5}
 
 
 def _perp_pair(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -73,7 +75,6 @@ class Layout:
     n_equations: int
     actuators: tuple[str, ...]
     n_friction: int
-    s_mode: dict = field(default_factory=dict)
 
 
 def layout(model) -> Layout:
@@ -86,9 +87,8 @@ def layout(model) -> Layout:
     col = 0
     fcol = 0
     act = []
-    s_mode = {}
     for k, j in enumerate(model.joints):
-        ncol = _NCON[j.type] + (1 if j.actuated else 0)
+        ncol = JOINT_CONSTRAINTS[j.type] + (1 if j.actuated else 0)
         perp = _perp_pair(np.asarray(j.axis)) if j.type in ("prismatic", "revolute") else None
         nfric = 0
         if j.friction is not None:
@@ -99,7 +99,6 @@ def layout(model) -> Layout:
                 "weld": 0,
                 "spherical": 3 if j.friction.mode == "per_axis" else 1,
             }[j.type]
-            s_mode[j.name] = j.friction.mode
         slots.append(
             _JointSlot(
                 k,
@@ -125,7 +124,7 @@ def layout(model) -> Layout:
             f"model '{model.name}': {col} reaction unknowns for {neq} body equations; the "
             "member-by-member system must be square (mechanism over- or under-constrained)"
         )
-    lay = Layout(tuple(slots), col, neq, tuple(act), fcol, s_mode)
+    lay = Layout(tuple(slots), col, neq, tuple(act), fcol)
     cache["layout"] = lay
     return lay
 

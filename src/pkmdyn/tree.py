@@ -24,10 +24,10 @@ import numpy as np
 
 from .errors import ModelError, SingularityError
 from .kinematics import BodyMotion, cross, dot
+from .model import JOINT_CONSTRAINTS
 
 __all__ = ["Geometry", "Tree", "TreeLinear", "geometry", "tree"]
 
-_NCON = {"universal": 4, "prismatic": 5, "spherical": 3, "weld": 6, "revolute": 5}
 _EX = np.eye(3)
 
 
@@ -80,7 +80,7 @@ def tree(model) -> Tree:
                 f"model '{model.name}': body '{model.bodies[b].name}' is no joint's "
                 "child: it is not connected towards the base"
             )
-        tree_joint[b] = max(cand, key=lambda k: (_NCON[model.joints[k].type], -k))
+        tree_joint[b] = max(cand, key=lambda k: (JOINT_CONSTRAINTS[model.joints[k].type], -k))
     is_tree = np.zeros(nj, bool)
     is_tree[tree_joint] = True
     # ancestors: follow tree joints to the ground
