@@ -17,7 +17,14 @@ from .kinematics import mechanism_for
 from .report import plot_drive_forces, plot_kinematics, plot_reactions
 from .tables import dynamics_table, kinematics_table, zero_crossings
 
-__all__ = ["control_cases", "dynamics_summary", "run_control", "run_dynamics", "run_kinematics"]
+__all__ = [
+    "control_cases",
+    "dynamics_summary",
+    "run_control",
+    "run_dynamics",
+    "run_kinematics",
+    "run_paper",
+]
 
 DRIVE_JOINTS = ("U1", "U2", "U3", "P1", "P2", "P3", "S1", "S2", "S3")
 CONSTRAINED_JOINTS = ("U4", "P4", "W4")
