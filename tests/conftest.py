@@ -1,7 +1,12 @@
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from pkmdyn import load_model, paper_circle
+
+# reproducible property tests: the same examples on every run and in CI
+settings.register_profile("pkmdyn", derandomize=True, deadline=None)
+settings.load_profile("pkmdyn")
 
 
 @pytest.fixture(scope="session")
