@@ -169,3 +169,18 @@ def test_joint_centres(model, mech, circle):
         np.testing.assert_allclose(p, mech.B[i] + 0.6 * k.e[:, i], atol=1e-14)
     np.testing.assert_allclose(c[:, model.joint_index("W4")], k.p, atol=1e-15)
     assert not c[:, model.joint_index("U4")].any()
+
+
+def test_accelerations_match_second_differences_of_positions(model, mech, motion):
+    """a = (x(t+h) - 2 x(t) + x(t-h)) / h^2 with h = 1e-4 s: truncation ~h^2 |x''''| / 12
+    < 1e-7, round-off ~4 eps |x| / h^2 < 1e-7; tolerance 1e-6 m/s^2 (rad/s^2 for R)."""
+    t, m = motion
+    h = 1e-4
+    k0, km, kp = (_kin_at(mech, t + d, m) for d in (0.0, -h, h))
+    for b, body in enumerate(model.bodies):
+        x0, _, a0 = k0.bodies.point(b, body.com)
+        xm = km.bodies.point(b, body.com)[0]
+        xp = kp.bodies.point(b, body.com)[0]
+        np.testing.assert_allclose((xp - 2 * x0 + xm) / h**2, a0, atol=1e-6, err_msg=body.name)
+    np.testing.assert_allclose((kp.l - 2 * k0.l + km.l) / h**2, k0.ldd, atol=1e-6)
+    np.testing.assert_allclose((kp.q - 2 * k0.q + km.q) / h**2, k0.qdd, atol=1e-6)
