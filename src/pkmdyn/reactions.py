@@ -434,45 +434,19 @@ def solve_reactions(
     ConvergenceError
         The friction iteration did not converge (message names the worst sample and time).
     """
-    return _solve_block(
-        model,
-        motion,
-        wrench_ext,
-        friction=friction,
-        laws=laws,
-        method=method,
-        rtol=rtol,
-        atol=atol,
-        engineering_tol=engineering_tol,
-        max_iter=max_iter,
-        eps=eps,
-        keep_history=keep_history,
-        t=t,
-        offset=sample_offset,
-    )
-
-
-def _solve_block(
-    model,
-    motion,
-    wrench_ext,
-    *,
-    friction,
-    laws,
-    method,
-    rtol,
-    atol,
-    engineering_tol,
-    max_iter,
-    eps,
-    keep_history,
-    t,
-    offset=0,
-):
     com, inertial, applied = body_wrenches(model, motion, wrench_ext)
     geo = geometry(model, motion, eps=eps)
     lin = _linear(
-        model, motion, geo, com, inertial, applied, method=method, t=t, eps=eps, offset=offset
+        model,
+        motion,
+        geo,
+        com,
+        inertial,
+        applied,
+        method=method,
+        t=t,
+        eps=eps,
+        offset=sample_offset,
     )
     result, _ = _iterate(
         model,
@@ -487,7 +461,7 @@ def _solve_block(
         eps=eps,
         keep_history=keep_history,
         t=t,
-        offset=offset,
+        offset=sample_offset,
     )
     return result
 
