@@ -10,6 +10,7 @@ nothing of the law beyond this contract, so new laws plug in without touching th
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -50,7 +51,12 @@ class FrictionLaw:
         Rates with |rate| < eps count as zero (round-off threshold) when the sign is exact.
     v_r : float or None
         Regularisation speed: the sign is replaced by tanh(rate / v_r) (forward simulation).
+    affine_in_load : bool
+        Class constant: True when f(load, rate) = a(rate) load + b(rate), which lets the
+        solver evaluate the law once per solve instead of once per iteration.
     """
+
+    affine_in_load: ClassVar[bool] = False
 
     radius: float = 1.0
     eps: float = 1e-9
@@ -73,6 +79,8 @@ class CoulombViscous(FrictionLaw):
     mu_c [-], mu_v [N·s/m]; r the friction radius (1 for a sliding joint).
     """
 
+    affine_in_load: ClassVar[bool] = True
+
     mu_c: float = 0.12
     mu_v: float = 0.02
 
@@ -91,6 +99,8 @@ class Stribeck(FrictionLaw):
     mu(rate) = mu_c + (mu_s - mu_c) exp(-(rate / v_s)²);
     f = -r (mu(rate) N sgn(rate) + mu_v r rate); v_s in the rate's unit (m/s or rad/s).
     """
+
+    affine_in_load: ClassVar[bool] = True
 
     mu_c: float = 0.132
     mu_s: float = 0.1716

@@ -689,6 +689,15 @@ def _iterate(
     if use_friction:
         bank = _law_bank(model, laws)
         rates = geo.rates
+        affine = all(law.affine_in_load for _, law, _ in bank)
+        if affine:
+            offset_s = np.zeros((N, nf))
+            slope = np.zeros((N, nf))
+            joint_of_all = np.zeros(nf, dtype=int)
+            for cols, law, joint_of in bank:
+                offset_s[:, cols] = law(np.zeros((N, cols.size)), rates[:, cols])
+                slope[:, cols] = law(np.ones((N, cols.size)), rates[:, cols]) - offset_s[:, cols]
+                joint_of_all[cols] = joint_of
         newton = newton and all(
             j.friction is None or (j.friction.load == "whole" and not j.friction.moment_spacing)
             for j in model.joints
@@ -700,12 +709,18 @@ def _iterate(
         done_eng = np.full(N, engineering_tol <= 0.0)
         for it in range(2, max_iter + 1):
             s_fp = np.zeros((N, nf))
-            for cols, law, joint_of in bank:
-                s_fp[:, cols] = law(load[:, joint_of], rates[:, cols])
-            if newton:
-                dphi = np.zeros((N, nf))
+            if affine:  # s = a load + b with a, b fixed by the rates: two operations
+                s_fp = slope * load[:, joint_of_all] + offset_s
+            else:
                 for cols, law, joint_of in bank:
-                    dphi[:, cols] = law(load[:, joint_of] + 1.0, rates[:, cols]) - s_fp[:, cols]
+                    s_fp[:, cols] = law(load[:, joint_of], rates[:, cols])
+            if newton:
+                if affine:
+                    dphi = slope
+                else:
+                    dphi = np.zeros((N, nf))
+                    for cols, law, joint_of in bank:
+                        dphi[:, cols] = law(load[:, joint_of] + 1.0, rates[:, cols]) - s_fp[:, cols]
                 F = W[:, :, :3]
                 u = F / np.maximum(np.linalg.norm(F, axis=2, keepdims=True), 1e-300)
                 dload = np.einsum("nji,njis->njs", u, G)
