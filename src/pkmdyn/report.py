@@ -168,6 +168,12 @@ def plot_robot(model, kin, k: int, path, *, title="") -> Path:
     return _save(fig, path)
 
 
+def _inline(text: str) -> str:
+    """Escape text and render `code` spans."""
+    parts = html.escape(text).split("`")
+    return "".join(f"<code>{p}</code>" if i % 2 else p for i, p in enumerate(parts))
+
+
 def _md_to_html(md: str, folder: Path) -> str:
     """A small markdown subset (headings, tables, lists, images, paragraphs) to HTML."""
     out = []
@@ -205,12 +211,12 @@ def _md_to_html(md: str, folder: Path) -> str:
         elif ln.startswith("- "):
             out.append("<ul>")
             while i < len(lines) and lines[i].startswith("- "):
-                out.append(f"<li>{html.escape(lines[i][2:])}</li>")
+                out.append(f"<li>{_inline(lines[i][2:])}</li>")
                 i += 1
             i -= 1
             out.append("</ul>")
         elif ln.strip():
-            out.append(f"<p>{html.escape(ln)}</p>")
+            out.append(f"<p>{_inline(ln)}</p>")
         i += 1
     return "\n".join(out)
 
