@@ -72,6 +72,14 @@ def kinematics_table(traj, kin):
     return cols, guide
 
 
+def _wrench_columns(cols, guide, joint, tag, wrench, what):
+    """Columns <joint>_<tag>F_x .. M_z of a wrench (N, 6) with their guide entries."""
+    for c, comp in enumerate(("F_x", "F_y", "F_z", "M_x", "M_y", "M_z")):
+        n = f"{joint}_{tag}{comp}"
+        cols[n] = wrench[:, c]
+        guide[n] = ("N" if comp[0] == "F" else "N*m", f"{joint} {what}, base {comp[-1].upper()}")
+
+
 def dynamics_table(t, res):
     """Columns and guide of ``dynamics.csv`` from a ReactionResult."""
     cols: dict[str, np.ndarray] = {"t": t}
@@ -86,23 +94,19 @@ def dynamics_table(t, res):
         j for j in res.joints if j not in JOINT_ORDER
     ]
     for j in order:
-        k = res.joints.index(j)
-        for c, comp in enumerate(("F_x", "F_y", "F_z", "M_x", "M_y", "M_z")):
-            n = f"{j}_{comp}"
-            cols[n] = res.wrench[:, k, c]
-            unit = "N" if comp[0] == "F" else "N*m"
-            guide[n] = (
-                unit,
-                f"{j} whole reaction (parent on child, incl. friction) at the joint "
-                f"centre, base {comp[-1].upper()}",
-            )
+        _wrench_columns(
+            cols,
+            guide,
+            j,
+            "",
+            res.wrench[:, res.joints.index(j)],
+            "whole reaction (parent on child, incl. friction) at the joint centre",
+        )
     for j in order:
         k = res.joints.index(j)
-        for c, comp in enumerate(("F_x", "F_y", "F_z", "M_x", "M_y", "M_z")):
-            n = f"{j}_fric_{comp}"
-            cols[n] = res.friction[:, k, c]
-            unit = "N" if comp[0] == "F" else "N*m"
-            guide[n] = (unit, f"{j} friction part of the reaction, base {comp[-1].upper()}")
+        _wrench_columns(
+            cols, guide, j, "fric_", res.friction[:, k], "friction part of the reaction"
+        )
         cols[f"{j}_load"] = res.load[:, k]
         guide[f"{j}_load"] = ("N", f"{j} normal load used by its friction law")
         cols[f"{j}_fric_power"] = res.friction_power[:, k]
