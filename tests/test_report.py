@@ -20,7 +20,7 @@ import pkmdyn
 from pkmdyn.errors import InputError
 from pkmdyn.io import write_table
 from pkmdyn.io.parquet import read_parquet
-from pkmdyn.report.figures import body_segments, plot_drive_forces, save_figure
+from pkmdyn.report.figures import body_plates, body_segments, plot_drive_forces, save_figure
 from pkmdyn.report.interactive import MAX_FRAMES, write_interactive
 from pkmdyn.studies import run_paper
 from pkmdyn.table import Table
@@ -263,6 +263,38 @@ def test_body_segments_join_joints_of_one_body(model, solved):
     for b in range(topo.nb):
         if sum(1 for k in range(topo.nj) if b in (topo.parent[k], topo.child[k])) >= 2:
             assert b in drawn, model.body_names[b]
+
+
+@pytest.mark.parametrize("name", pkmdyn.preset_names())
+def test_body_plates_are_platforms_and_base(name):
+    """Platforms are drawn as plates: each corner a joint of that body, the polygon not crossed."""
+    m = pkmdyn.load_model(name)
+    mech = pkmdyn.mechanism_for(m)
+    traj = pkmdyn.default_path(m, dt=0.5)
+    C = mech.joint_centres(mech.inverse(traj.q[:1], traj.qd[:1], traj.qdd[:1]))[0]
+    topo = m.topology
+    plates = body_plates(m, C)
+    for ring, b in plates:
+        assert len(ring) >= 3 and len(set(ring)) == len(ring)
+        for k in ring:
+            assert b in (topo.parent[k], topo.child[k]), (name, m.joint_names[k], b)
+        # corners in order about the centroid: consecutive angles all turn the same way
+        P = C[ring] - C[ring].mean(axis=0)
+        n = np.cross(P[0], P[1])
+        turns = [np.dot(np.cross(P[i], P[(i + 1) % len(P)]), n) for i in range(len(P))]
+        assert min(turns) > 0, (name, b, turns)
+    bodies = {b for _, b in plates}
+    # a body with three or more joints spread in a plane is a plate, and so is the base when
+    # three or more joints hang from it (every preset but the planar five-bar's two)
+    assert (topo.nb in bodies) == (sum(1 for k in range(topo.nj) if topo.parent[k] == topo.nb) >= 3)
+
+
+def test_interactive_draws_plates_and_tubes(model, solved, tmp_path):
+    traj, C, res, _ = solved
+    d = _embedded(write_interactive(model, traj.t, C, res, tmp_path / "i.html"))
+    assert d["plates"] == [[r, b] for r, b in body_plates(model, C[0])]
+    assert {b for _, b in d["plates"]} == {model.topology.nb, model.body_names.index("platform")}
+    assert d["tube_radius_m"] == pytest.approx(0.018 * d["radius"], rel=1e-12)
 
 
 def test_interactive_data_are_the_results(model, solved, tmp_path):

@@ -15,11 +15,13 @@ from pathlib import Path
 import numpy as np
 from matplotlib import rc_context, rcParams
 from matplotlib.figure import Figure
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from ..errors import InputError
 
 __all__ = [
     "CONTROLLER_WORDS",
+    "body_plates",
     "body_segments",
     "controller_words",
     "draw_machine",
@@ -340,6 +342,36 @@ def plot_joint_peaks(first, final, path=None, *, ax=None, title=""):
     return _finish(fig, path)
 
 
+def _body_parts(model, centres: np.ndarray):
+    """Per body (base = ``nb`` last): (ring, inner, chain) joint indices, see body_segments."""
+    topo = model.topology
+    centres = np.asarray(centres, float)
+    parts = []
+    for b in range(topo.nb + 1):
+        if b == topo.nb:
+            ks = [k for k in range(topo.nj) if topo.parent[k] == b]
+        else:
+            ks = [k for k in range(topo.nj) if topo.child[k] == b or topo.parent[k] == b]
+        if b == topo.nb and len(ks) < 3:
+            continue
+        if len(ks) < 3:
+            parts.append((b, [], [], ks))
+            continue
+        P = centres[ks]
+        d = P - P.mean(axis=0)
+        r = np.linalg.norm(d, axis=1)
+        outer = [i for i in range(len(ks)) if r[i] >= 0.3 * r.max()]
+        inner = [ks[i] for i in range(len(ks)) if i not in outer]
+        if len(outer) >= 3:
+            n = np.linalg.svd(d[outer])[2][-1]
+            u = d[outer[0]] / np.linalg.norm(d[outer[0]])
+            ang = np.arctan2(d[outer] @ np.cross(n, u), d[outer] @ u)
+            parts.append((b, [ks[outer[i]] for i in np.argsort(ang)], inner, []))
+        else:  # degenerate (all joints together or in a line): a chain
+            parts.append((b, [], [], ks))
+    return parts
+
+
 def body_segments(model, centres: np.ndarray) -> list[tuple[int, int, int]]:
     """The segments that draw each body from its joint centres (any model).
 
@@ -360,34 +392,31 @@ def body_segments(model, centres: np.ndarray) -> list[tuple[int, int, int]]:
     list of (k1, k2, body)
         Joint indices of each segment's ends and the body index (``nb`` for the base).
     """
-    topo = model.topology
-    centres = np.asarray(centres, float)
     segs: list[tuple[int, int, int]] = []
-    for b in range(topo.nb + 1):
-        if b == topo.nb:
-            ks = [k for k in range(topo.nj) if topo.parent[k] == b]
-        else:
-            ks = [k for k in range(topo.nj) if topo.child[k] == b or topo.parent[k] == b]
-        if b == topo.nb and len(ks) < 3:
-            continue
-        if len(ks) < 3:
-            segs += [(ks[i], ks[i + 1], b) for i in range(len(ks) - 1)]
-            continue
-        P = centres[ks]
-        d = P - P.mean(axis=0)
-        r = np.linalg.norm(d, axis=1)
-        outer = [i for i in range(len(ks)) if r[i] >= 0.3 * r.max()]
-        inner = [i for i in range(len(ks)) if i not in outer]
-        if len(outer) >= 3:
-            n = np.linalg.svd(d[outer])[2][-1]
-            u = d[outer[0]] / np.linalg.norm(d[outer[0]])
-            ang = np.arctan2(d[outer] @ np.cross(n, u), d[outer] @ u)
-            ring = [ks[outer[i]] for i in np.argsort(ang)]
-            segs += [(ring[i], ring[(i + 1) % len(ring)], b) for i in range(len(ring))]
-            segs += [(ks[i], k, b) for i in inner for k in ring]
-        else:  # degenerate (all joints together or in a line): a chain
-            segs += [(ks[i], ks[i + 1], b) for i in range(len(ks) - 1)]
+    for b, ring, inner, chain in _body_parts(model, centres):
+        segs += [(chain[i], chain[i + 1], b) for i in range(len(chain) - 1)]
+        segs += [(ring[i], ring[(i + 1) % len(ring)], b) for i in range(len(ring))]
+        segs += [(i, k, b) for i in inner for k in ring]
     return segs
+
+
+def body_plates(model, centres: np.ndarray) -> list[tuple[list[int], int]]:
+    """The plates that draw platforms (and the base) as solid polygons.
+
+    Parameters
+    ----------
+    model : Model
+    centres : ndarray (nj, 3)
+        Joint centres at one sample [m], base frame.
+
+    Returns
+    -------
+    list of (ring, body)
+        The joint indices of each body's outer ring, ordered about its centroid (the polygon's
+        corners, three or more), and the body index (``nb`` for the base). Bodies with fewer
+        than three outer joints have no plate.
+    """
+    return [(ring, b) for b, ring, _, _ in _body_parts(model, centres) if ring]
 
 
 _MARKERS = {"universal": "s", "prismatic": "D", "spherical": "o", "revolute": "^", "weld": "x"}
@@ -397,7 +426,8 @@ def draw_machine(ax, model, centres: np.ndarray) -> None:
     """Draw a mechanism on a 3-D axis from its joint centres alone (any model).
 
     Each body is drawn as the segments joining the centres of the joints it takes part in
-    (:func:`body_segments`), each joint as a marker by type.
+    (:func:`body_segments`), platforms and the base also as translucent plates
+    (:func:`body_plates`), each joint as a marker by type.
 
     Parameters
     ----------
@@ -408,6 +438,11 @@ def draw_machine(ax, model, centres: np.ndarray) -> None:
     """
     topo = model.topology
     colors = _colors()
+    for ring, b in body_plates(model, centres):
+        color = "0.6" if b == topo.nb else colors[b % len(colors)]
+        ax.add_collection3d(
+            Poly3DCollection([centres[ring]], facecolor=color, edgecolor=color, alpha=0.25)
+        )
     for k1, k2, b in body_segments(model, centres):
         seg = centres[[k1, k2]]
         if b == topo.nb:

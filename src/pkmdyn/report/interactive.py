@@ -4,7 +4,9 @@ reaction force at every joint as an arrow, beside its actuator forces with a tim
 One HTML file, no network and no external JavaScript library: the data are embedded as JSON and
 drawn by a small canvas renderer (orthographic or perspective projection, mouse-drag rotation,
 wheel zoom, play/pause and a time slider). Any model: bodies are drawn from their joint centres
-(:func:`pkmdyn.report.figures.body_segments`).
+as solids, shaded tubes (:func:`pkmdyn.report.figures.body_segments`) and translucent plates for
+platforms and the base (:func:`pkmdyn.report.figures.body_plates`), joints as shaded balls,
+farthest first.
 
 The page reports its state in ``document.body.dataset.status``: ``"ok"`` once the first frame
 is drawn, ``"error: ..."`` after an uncaught error or a ``console.error`` (used by the headless
@@ -20,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .figures import body_segments
+from .figures import body_plates, body_segments
 
 __all__ = ["MAX_FRAMES", "write_interactive"]
 
@@ -30,6 +32,8 @@ MAX_FRAMES = 400
 MAX_PLOT_POINTS = 2000
 #: the longest force arrow as a fraction of the machine's radius
 ARROW_FRACTION = 0.35
+#: the radius of the tubes that draw the bodies as a fraction of the machine's radius
+TUBE_FRACTION = 0.018
 
 
 def _even(n: int, most: int) -> np.ndarray:
@@ -108,6 +112,8 @@ def _data(model, t, centres, result, *, title, reference, max_frames) -> dict:
         "types": [j.type for j in model.joints],
         "bodies": [*list(model.body_names), "base"],
         "segments": [list(map(int, s)) for s in body_segments(model, centres[0])],
+        "plates": [[list(map(int, ring)), int(b)] for ring, b in body_plates(model, centres[0])],
+        "tube_radius_m": TUBE_FRACTION * radius,
         "t": _r(t[idx], 6),
         "centres": _r(C, 6),
         "forces": _r(F, 3),
@@ -251,7 +257,7 @@ function project(p) {
   var f = 1;
   if (cbPersp.checked) { var d0 = 3.5 * R; f = d0 / Math.max(d0 + depth, 0.05 * d0); }
   var s = zoom * 0.36 * Math.min(view.width, view.height) / R * f;
-  return [view.width / 2 + s * x1, view.height / 2 - s * z2, depth];
+  return [view.width / 2 + s * x1, view.height / 2 - s * z2, depth, s];
 }
 
 function arrow(ctx, a, b, color) {
@@ -279,29 +285,59 @@ function drawView() {
     vc.fillStyle = vc.strokeStyle; vc.font = "11px sans-serif";
     vc.fillText(ax[i], pe[0] + 3, pe[1]);
   }
-  var P = [];
-  for (var k = 0; k < NJ; k++) { P.push(project(C[k])); }
-  var segs = D.segments.map(function (s) {
-    return {a: s[0], b: s[1], body: s[2], d: 0.5 * (P[s[0]][2] + P[s[1]][2])};
+  var P = [], k;
+  for (k = 0; k < NJ; k++) { P.push(project(C[k])); }
+  var tr = D.tube_radius_m, items = [];
+  D.plates.forEach(function (pl) {
+    var d = 0;
+    pl[0].forEach(function (j) { d += P[j][2]; });
+    items.push({kind: 0, ring: pl[0], body: pl[1], d: d / pl[0].length});
   });
-  segs.sort(function (u, v) { return v.d - u.d; });
-  segs.forEach(function (s) {
-    var base = s.body === NB;
-    vc.strokeStyle = base ? "#888" : COL[s.body % COL.length];
-    vc.lineWidth = base ? 1.5 : 4; vc.lineCap = "round";
-    vc.beginPath(); vc.moveTo(P[s.a][0], P[s.a][1]); vc.lineTo(P[s.b][0], P[s.b][1]); vc.stroke();
+  D.segments.forEach(function (s) {
+    items.push({kind: 1, a: s[0], b: s[1], body: s[2], d: 0.5 * (P[s[0]][2] + P[s[1]][2])});
   });
-  for (k = 0; k < NJ; k++) {
-    var t = D.types[k], p = P[k];
-    vc.fillStyle = "#111";
-    vc.beginPath();
-    if (t === "universal" || t === "prismatic") { vc.rect(p[0] - 3.5, p[1] - 3.5, 7, 7); }
-    else { vc.arc(p[0], p[1], 3.5, 0, 2 * Math.PI); }
-    vc.fill();
-    if (cbLabels.checked) {
-      vc.font = "11px sans-serif"; vc.fillText(D.joints[k], p[0] + 5, p[1] - 5);
+  for (k = 0; k < NJ; k++) { items.push({kind: 2, k: k, d: P[k][2]}); }
+  items.sort(function (u, v) { return v.d - u.d; });
+  items.forEach(function (it) {
+    var col, p, w;
+    if (it.kind === 0) {
+      col = it.body === NB ? "#888888" : COL[it.body % COL.length];
+      vc.beginPath();
+      it.ring.forEach(function (j, i) {
+        if (i === 0) { vc.moveTo(P[j][0], P[j][1]); } else { vc.lineTo(P[j][0], P[j][1]); }
+      });
+      vc.closePath();
+      vc.globalAlpha = 0.28; vc.fillStyle = col; vc.fill();
+      vc.globalAlpha = 0.7; vc.strokeStyle = col; vc.lineWidth = 1; vc.stroke();
+      vc.globalAlpha = 1;
+    } else if (it.kind === 1) {
+      var base = it.body === NB, pa = P[it.a], pb = P[it.b];
+      col = base ? "#888888" : COL[it.body % COL.length];
+      w = Math.max(2, 2 * tr * 0.5 * (pa[3] + pb[3])) * (base ? 0.6 : 1);
+      vc.lineCap = "round";
+      [[w, "rgba(0,0,0,0.55)"], [0.8 * w, col], [0.3 * w, "rgba(255,255,255,0.45)"]]
+        .forEach(function (layer, i) {
+          var off = i === 2 ? -0.18 * w : 0;
+          vc.strokeStyle = layer[1]; vc.lineWidth = layer[0];
+          vc.beginPath(); vc.moveTo(pa[0], pa[1] + off); vc.lineTo(pb[0], pb[1] + off);
+          vc.stroke();
+        });
+    } else {
+      p = P[it.k]; w = Math.max(3, 1.7 * tr * p[3]);
+      var g = vc.createRadialGradient(p[0] - 0.35 * w, p[1] - 0.35 * w, 0.1 * w, p[0], p[1], w);
+      g.addColorStop(0, "#eeeeee"); g.addColorStop(1, "#222222");
+      vc.fillStyle = g; vc.beginPath();
+      var t = D.types[it.k];
+      if (t === "universal" || t === "prismatic") {
+        vc.rect(p[0] - w, p[1] - w, 2 * w, 2 * w);
+      } else { vc.arc(p[0], p[1], w, 0, 2 * Math.PI); }
+      vc.fill();
+      if (cbLabels.checked) {
+        vc.fillStyle = "#111"; vc.font = "11px sans-serif";
+        vc.fillText(D.joints[it.k], p[0] + w + 2, p[1] - w - 2);
+      }
     }
-  }
+  });
   if (cbArrows.checked && D.force_scale_m_per_N > 0) {
     var s = D.force_scale_m_per_N;
     for (k = 0; k < NJ; k++) {
@@ -367,7 +403,8 @@ function drawPlot() {
 
 function side() {
   var s = "<b>" + D.model + "</b>: " + NJ + " joints, " + NB + " bodies, " + NF +
-    " frames.<br>Bodies are drawn between their joint centres (grey: the base).<br>" +
+    " frames.<br>Bodies are drawn as tubes between their joint centres, platforms as " +
+    "plates (grey: the base).<br>" +
     "Red arrows: the reaction force on each joint's child body at the joint centre; " +
     "the longest, " + D.force_max_N.toFixed(1) + " N, is drawn " +
     (D.force_max_N * D.force_scale_m_per_N).toFixed(3) + " m long.<br>" +
