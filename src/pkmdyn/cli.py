@@ -1099,6 +1099,19 @@ def import_mjcf_cmd(
         None, help="make this hinge or slide a (zero-torque) actuated joint; repeatable"
     ),
     drop_couplings: bool = typer.Option(False, help="leave out joint equality constraints"),
+    universal_hinge: list[str] = typer.Option(
+        None,
+        help="make this hinge of a planar loop closed by a connect a universal joint "
+        "(releases the redundant out-of-plane direction); repeatable",
+    ),
+    spin_ball: list[str] = typer.Option(
+        None,
+        help="split this ball of a rod closed by a connect into a universal joint and a "
+        "zero-torque revolute about the rod's line (its spin); repeatable",
+    ),
+    meshes: str = typer.Option(
+        "auto", help="mesh geoms removed before compiling: auto (files absent), drop, keep"
+    ),
     check: bool = typer.Option(True, help="refuse a machine that is not determinate"),
 ):
     """Import an MJCF closed-chain model as a pkmdyn model file (MuJoCo compiles it)."""
@@ -1113,6 +1126,9 @@ def import_mjcf_cmd(
         fix_base=fix_base,
         actuate=tuple(actuate or ()),
         drop_couplings=drop_couplings,
+        universal_hinges=tuple(universal_hinge or ()),
+        spin_balls=tuple(spin_ball or ()),
+        meshes=meshes,
         friction=friction,
         check=check,
     )

@@ -51,10 +51,13 @@ from .._toml import read_toml
 from ..errors import InputError, ModelError
 
 __all__ = [
+    "MESH_MODES",
     "MjcfImport",
     "apply_friction_overlay",
+    "compile_mjcf",
     "import_mjcf",
     "load_mjcf",
+    "mjcf_spec",
     "to_toml",
 ]
 
@@ -193,18 +196,179 @@ def _clean(v, tol=1e-15):
     return a.tolist()
 
 
-def _compile(path: Path | None, text: str, source: str):
+#: what ``meshes`` may be (:func:`compile_mjcf`)
+MESH_MODES = ("auto", "keep", "drop")
+
+
+@dataclass
+class _Dropped:
+    """What :func:`_compile` removed before MuJoCo compiled the file."""
+
+    meshes: list[str] = field(default_factory=list)
+    geoms: int = 0
+    textures: list[str] = field(default_factory=list)
+    #: bodies whose mass MuJoCo would take from a dropped mesh geom: (name, line, moves)
+    mass_bodies: list[tuple[str, str, bool]] = field(default_factory=list)
+    reason: str = ""
+
+
+def _xml_error(exc, source: str) -> ModelError:
+    msg = " ".join(str(exc).replace("XML Error:", "").replace("Error:", "").split())
+    msg = msg.replace(" Element ", " (element ").rstrip()
+    if "(element" in msg:
+        msg += ")"
+    return ModelError(f"{source}: MuJoCo cannot read it: {msg}")
+
+
+def _compile(path: Path | None, text: str, source: str, meshes: str = "auto", fix_base=False):
+    """MuJoCo's compiled model of the file, and what was dropped (meshes, textures) first."""
+    spec, dropped = _spec(path, text, source, meshes, fix_base)
+    try:
+        return spec.compile(), dropped
+    except ValueError as exc:
+        raise _xml_error(exc, source) from None
+
+
+def _spec(path: Path | None, text: str, source: str, meshes: str = "auto", fix_base=False):
+    """MuJoCo's MjSpec of the file with the meshes (and textures) removed, and what was."""
     mujoco = _mujoco()
+    if meshes not in MESH_MODES:
+        raise InputError(f"meshes = '{meshes}': use one of {', '.join(MESH_MODES)}")
     try:
         if path is not None:
-            return mujoco.MjModel.from_xml_path(str(path))
-        return mujoco.MjModel.from_xml_string(text)
+            spec = mujoco.MjSpec.from_file(str(path))
+        else:
+            spec = mujoco.MjSpec.from_string(text)
     except ValueError as exc:
-        msg = " ".join(str(exc).replace("XML Error:", "").split())
-        msg = msg.replace(" Element ", " (element ").rstrip()
-        if "(element" in msg:
-            msg += ")"
-        raise ModelError(f"{source}: MuJoCo cannot read it: {msg}") from None
+        raise _xml_error(exc, source) from None
+    dropped = _Dropped()
+    if meshes != "keep":
+        base = path.parent if path is not None else Path.cwd()
+
+        def absent(sub, file):
+            p = Path(file)
+            return not (p if p.is_absolute() else base / sub / p).is_file()
+
+        gone = {
+            m.name
+            for m in spec.meshes
+            if m.file and (meshes == "drop" or absent(spec.compiler.meshdir, m.file))
+        }
+        if gone:
+            dropped.reason = (
+                "meshes = 'drop'"
+                if meshes == "drop"
+                else f"{len(gone)} of {len(spec.meshes)} mesh files absent"
+            )
+            _drop_meshes(mujoco, spec, gone, dropped, fix_base)
+        tex = [t for t in spec.textures if t.file and absent(spec.compiler.texturedir, t.file)]
+        if tex:
+            names = {t.name for t in tex}
+            dropped.textures = sorted(t.name or t.file for t in tex)
+            for mat in spec.materials:
+                mat.textures = ["" if t in names else t for t in mat.textures]
+            for t in tex:
+                spec.delete(t)
+    moving_massless = [b for b in dropped.mass_bodies if b[2]]
+    if moving_massless:
+        n, ln, _ = moving_massless[0]
+        raise ModelError(
+            f"{source}: body '{n}' ({ln}) takes its mass from mesh geoms whose files are not "
+            f"read ({dropped.reason}): MuJoCo computes it from the mesh volume, so the import "
+            "would have the wrong mass; give the body an <inertial>, supply the mesh files, or "
+            "remove the body"
+            + (
+                f" (also: {', '.join(b[0] for b in moving_massless[1:])})"
+                if len(moving_massless) > 1
+                else ""
+            )
+        )
+    return spec, dropped
+
+
+def _drop_meshes(mujoco, spec, gone: set, dropped: _Dropped, fix_base: bool) -> None:
+    """Delete the mesh assets ``gone`` and every geom using one; note the bodies whose mass
+    MuJoCo would have computed from such a geom (inertiafromgeom, inertiagrouprange)."""
+    IFG = mujoco.mjtInertiaFromGeom
+    mode = spec.compiler.inertiafromgeom
+    lo, hi = (int(x) for x in spec.compiler.inertiagrouprange)
+
+    def moves(b) -> bool:
+        while b is not None and b.name != "world" and b != spec.worldbody:
+            for j in b.joints:
+                if not (fix_base and j.type == mujoco.mjtJoint.mjJNT_FREE):
+                    return True
+            b = b.parent
+        return False
+
+    seen = set()
+    for g in list(spec.geoms):
+        if g.type != mujoco.mjtGeom.mjGEOM_MESH or g.meshname not in gone:
+            continue
+        b = g.parent
+        from_geoms = mode == IFG.mjINERTIAFROMGEOM_TRUE or (
+            mode == IFG.mjINERTIAFROMGEOM_AUTO and not b.explicitinertial
+        )
+        has_mass = (g.mass > 0) if not math.isnan(g.mass) else g.density > 0
+        if from_geoms and has_mass and lo <= g.group <= hi and b.name not in seen:
+            seen.add(b.name)
+            dropped.mass_bodies.append((b.name, b.info or "line ?", moves(b)))
+        spec.delete(g)
+        dropped.geoms += 1
+    for m in list(spec.meshes):
+        if m.name in gone:
+            dropped.meshes.append(m.file)
+            spec.delete(m)
+
+
+def compile_mjcf(path_or_text, *, meshes: str = "auto", fix_base: bool = False):
+    """The ``mujoco.MjModel`` that :func:`import_mjcf` reads (for comparisons with MuJoCo).
+
+    Parameters
+    ----------
+    path_or_text : str or Path
+        An ``.xml`` file, or the XML text itself (starting with ``<``).
+    meshes : {"auto", "keep", "drop"}
+        ``"auto"``: the mesh assets whose files are absent, and every geom using one, are
+        removed before MuJoCo compiles the file (textures whose files are absent too);
+        ``"drop"``: every mesh; ``"keep"``: none (MuJoCo then needs every file). Refused when a
+        moving body would take its mass from a removed mesh.
+    fix_base : bool
+        As in :func:`import_mjcf` (a body under a free joint that is fixed does not move).
+
+    Returns
+    -------
+    mujoco.MjModel
+    """
+    path, text, source = _source(path_or_text, None)
+    return _compile(path, text, source, meshes, fix_base)[0]
+
+
+def mjcf_spec(path_or_text, *, meshes: str = "auto", fix_base: bool = False):
+    """The ``mujoco.MjSpec`` that :func:`compile_mjcf` compiles (meshes removed as there), to
+    modify before compiling.
+
+    Returns
+    -------
+    mujoco.MjSpec
+    """
+    path, text, source = _source(path_or_text, None)
+    return _spec(path, text, source, meshes, fix_base)[0]
+
+
+def _source(path_or_text, source):
+    """(path or None, text, source name) of a file or an XML text."""
+    if isinstance(path_or_text, str) and path_or_text.lstrip().startswith("<"):
+        return None, path_or_text, source or "<mjcf>"
+    path = Path(path_or_text)
+    source = source or str(path)
+    if not path.is_file():
+        raise ModelError(f"{source}: no such MJCF file")
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ModelError(f"{source}: cannot read: {exc}") from None
+    return path, text, source
 
 
 def _assemble(mm, d, eq_ids, source: str) -> tuple[float, float]:
@@ -258,6 +422,9 @@ def import_mjcf(
     fix_base: bool = False,
     actuate: tuple[str, ...] = (),
     drop_couplings: bool = False,
+    universal_hinges: tuple[str, ...] = (),
+    spin_balls: tuple[str, ...] = (),
+    meshes: str = "auto",
     friction: dict | str | Path | None = None,
     check: bool = True,
     pkmdyn_extras: bool = True,
@@ -280,6 +447,21 @@ def import_mjcf(
         has fewer actuators than degrees of freedom).
     drop_couplings : bool
         Leave out ``joint`` equality constraints (listed in the warnings) instead of refusing.
+    universal_hinges : tuple of str
+        Hinges of a planar loop closed by a ``connect`` to make universal joints, releasing the
+        redundant out-of-plane closure direction: the second axis is perpendicular to the hinge
+        axis and to the line from the hinge to the connect on its child body (listed in the
+        warnings; the hinge then transmits no moment about that axis).
+    spin_balls : tuple of str
+        Ball joints of a rod closed by a ``connect`` (a spherical-spherical rod, whose spin
+        about the line through its two centres is a free coordinate): each becomes a universal
+        joint (axes perpendicular to that line) to a massless cross and a revolute ``<ball>_spin``
+        about the line, a zero-torque actuated joint — the same kinematics, with the spin as a
+        coordinate.
+    meshes : {"auto", "keep", "drop"}
+        Mesh geoms whose files are absent (``"auto"``), every mesh geom (``"drop"``) or none
+        (``"keep"``) are removed before MuJoCo compiles the file (:func:`compile_mjcf`; listed
+        in the warnings); refused when a moving body would take its mass from such a mesh.
     friction : dict, str or Path, optional
         A friction overlay (:func:`apply_friction_overlay`).
     pkmdyn_extras : bool
@@ -301,21 +483,9 @@ def import_mjcf(
         One line naming the file, and the element and its line where there is one.
     """
     mujoco = _mujoco()
-    path = None
-    if isinstance(path_or_text, str) and path_or_text.lstrip().startswith("<"):
-        text = path_or_text
-        source = source or "<mjcf>"
-    else:
-        path = Path(path_or_text)
-        source = source or str(path)
-        if not path.is_file():
-            raise ModelError(f"{source}: no such MJCF file")
-        try:
-            text = path.read_text(encoding="utf-8-sig")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ModelError(f"{source}: cannot read: {exc}") from None
+    path, text, source = _source(path_or_text, source)
     lines = _Lines(text, source)
-    mm = _compile(path, text, source)
+    mm, removed = _compile(path, text, source, meshes, fix_base)
     d = mujoco.MjData(mm)
     out = MjcfImport({}, source=source)
     notes, warns = out.notes, out.warnings
@@ -455,12 +625,13 @@ def import_mjcf(
                 cross[kids[0]] = b
     dropped = set(cross.values())
 
-    used: dict[str, int] = {}
+    used: dict[str, dict[str, int]] = {"body": {}, "joint": {}}
 
-    def unique(n: str) -> str:
-        base = "base_body" if n == "base" else n
-        k = used.get(base, 0)
-        used[base] = k + 1
+    def unique(n: str, kind: str = "joint") -> str:
+        """A name not yet used by a body (kind "body") or a joint (pkmdyn keeps two sets)."""
+        base = "base_body" if n == "base" and kind == "body" else n
+        k = used[kind].get(base, 0)
+        used[kind][base] = k + 1
         return base if k == 0 else f"{base}_{k}"
 
     names: dict[int, str] = {0: "base"}
@@ -468,7 +639,7 @@ def import_mjcf(
         names[b] = "base"
     for b in range(1, nbody):
         if b not in ground and b not in dropped:
-            names[b] = unique(bname(b))
+            names[b] = unique(bname(b), "body")
             if names[b] != bname(b):
                 notes.append(f"body '{bname(b)}' is '{names[b]}' (the name 'base' is the ground)")
     grounded_mass = [bname(b) for b in ground if b and mm.body_mass[b] > 0]
@@ -560,6 +731,25 @@ def import_mjcf(
         if mm.dof_armature[mm.jnt_dofadr[j]] > 0:
             note_extra("armature (rotor inertia)", j)
 
+    relieved: list[tuple[int, np.ndarray, np.ndarray]] = []  # (body, centre, 2nd axis)
+    spins: list[str] = []
+    done_relief: set[str] = set()
+
+    def cut_point(b, what):
+        """World point [m] at the reference of the one connect on MuJoCo body b."""
+        pts = []
+        for e in closures:
+            if mm.eq_type[e] == _E_CONNECT:
+                b1, b2 = _eq_bodies(mm, e)
+                p1, p2 = _eq_points(mm, d, e)
+                pts += [p1] if b1 == b else [p2] if b2 == b else []
+        if len(pts) != 1:
+            raise ModelError(
+                f"{source}: {what}: its child {where_body(b)} must carry exactly one connect "
+                f"(it carries {len(pts)})"
+            )
+        return pts[0]
+
     def hinge_coord(j, owner_name, axis_no):
         """(ref [rad], angle_max_deg or None) of MuJoCo hinge j."""
         val = float(qpos[mm.jnt_qposadr[j]])
@@ -617,7 +807,39 @@ def import_mjcf(
                 "child": child,
                 "centre_parent": _clean(in_frame(pb, anchor)),
             }
-            if types[0] == _J_HINGE:
+            axis_no = 0
+            if types[0] == _J_HINGE and jname(j) in universal_hinges:
+                ref, amax = hinge_coord(j, jn, 0)
+                e1 = d.xaxis[j] / np.linalg.norm(d.xaxis[j])
+                arm = cut_point(b, f"universal_hinges '{jname(j)}'") - anchor
+                e2 = np.cross(e1, arm)
+                if np.linalg.norm(e2) <= 1e-9 * max(np.linalg.norm(arm), 1e-3):
+                    raise ModelError(
+                        f"{source}: universal_hinges '{jname(j)}': the connect on its child "
+                        f"{where_body(b)} lies on the hinge axis (no out-of-plane lever)"
+                    )
+                e2 = e2 / np.linalg.norm(e2)
+                rec.update(
+                    type="universal",
+                    centre_child=_clean(mm.jnt_pos[j]),
+                    axis1=_clean(Rp.T @ e1),
+                    axis2=_clean(Rc.T @ e2),
+                    ref=[ref, 0.0],
+                )
+                if amax is not None:
+                    rec["limits"] = {"angle_max_deg": amax}
+                axis_no = 1
+                relieved.append((b, anchor.copy(), e2))
+                done_relief.add(jname(j))
+                warns.append(
+                    f"hinge '{jname(j)}' made a universal joint (universal_hinges): its second "
+                    f"axis {_fmt(e2)} (base frame, at the reference) is normal to the hinge axis "
+                    "and to the line to the connect on its child, releasing the loop's redundant "
+                    "out-of-plane closure direction; the joint transmits no moment about that "
+                    "axis, and the out-of-plane force at the connect is determined (zero under "
+                    "in-plane loads)"
+                )
+            elif types[0] == _J_HINGE:
                 ref, amax = hinge_coord(j, jn, 0)
                 rec.update(
                     type="revolute",
@@ -627,6 +849,73 @@ def import_mjcf(
                 )
                 if amax is not None:
                     rec["limits"] = {"angle_max_deg": amax}
+            elif types[0] == _J_BALL and jname(j) in spin_balls:
+                if mm.jnt_limited[j]:
+                    raise ModelError(
+                        f"{source}: spin_balls '{jname(j)}': a ball with a range cannot be "
+                        "split (its cone has no universal-joint form)"
+                    )
+                line = cut_point(b, f"spin_balls '{jname(j)}'") - anchor
+                if np.linalg.norm(line) < 1e-9:
+                    raise ModelError(
+                        f"{source}: spin_balls '{jname(j)}': the connect on its child "
+                        f"{where_body(b)} is at the ball's centre (no spin axis)"
+                    )
+                line = line / np.linalg.norm(line)
+                k = int(np.argmin(np.abs(Rp.T @ line)))  # the parent axis most normal to it
+                a1 = Rp[:, k] - (Rp[:, k] @ line) * line
+                a1 = a1 / np.linalg.norm(a1)
+                a2 = np.cross(line, a1)
+                cname = unique(f"{child}_cross", "body")
+                bodies.append(
+                    {
+                        "name": cname,
+                        "frame": f"massless cross of ball '{jname(j)}' (not a MuJoCo body)",
+                        "reference": {
+                            "position": _clean(anchor),
+                            "rotation": [_clean(row) for row in Rc],
+                        },
+                        "mass": 0.0,
+                        "com": [0.0, 0.0, 0.0],
+                        "inertia": [[0.0] * 3 for _ in range(3)],
+                    }
+                )
+                rec.update(
+                    type="universal",
+                    child=cname,
+                    centre_child=[0.0, 0.0, 0.0],
+                    axis1=_clean(Rp.T @ a1),
+                    axis2=_clean(Rc.T @ a2),
+                    ref=[0.0, 0.0],
+                )
+                spin = unique(f"{jn}_spin")
+                joints.append(rec)
+                joints.append(
+                    {
+                        "name": spin,
+                        "type": "revolute",
+                        "parent": cname,
+                        "child": child,
+                        "centre_parent": [0.0, 0.0, 0.0],
+                        "centre_child": _clean(mm.jnt_pos[j]),
+                        "axis": _clean(Rc.T @ line),
+                        "ref": 0.0,
+                    }
+                )
+                joint_of_mj[j] = (jn, 1)
+                spins.append(spin)
+                done_relief.add(jname(j))
+                notes.append(
+                    f"ball '{jname(j)}' (spin_balls): a universal joint '{jn}' to the massless "
+                    f"body '{cname}' and a revolute '{spin}' about the line to the connect on "
+                    f"'{bname(b)}' (base frame {_fmt(line)}): the same motion, its spin a "
+                    "zero-torque actuated coordinate"
+                )
+                dmp = mm.dof_damping[mm.jnt_dofadr[j]]
+                if dmp > 0:
+                    damping[jn] = [float(dmp)]
+                    damping[spin] = [float(dmp)]
+                continue
             elif types[0] == _J_SLIDE:
                 axis = Rp.T @ d.xaxis[j]
                 axis = axis / np.linalg.norm(axis)
@@ -655,7 +944,7 @@ def import_mjcf(
                             "pkmdyn measures it from the reference"
                         )
             joints.append(rec)
-            joint_of_mj[j] = (jn, 0)
+            joint_of_mj[j] = (jn, axis_no)
             dmp = mm.dof_damping[mm.jnt_dofadr[j]]
             if dmp > 0:
                 damping[jn] = [float(dmp)]
@@ -714,6 +1003,17 @@ def import_mjcf(
             f"{source}: {where_body(b)}: joints ({kinds}) have no pkmdyn form (one hinge, slide "
             "or ball, or two hinges crossing at right angles)"
         )
+    for opt, names_, kind in (
+        ("universal_hinges", universal_hinges, _J_HINGE),
+        ("spin_balls", spin_balls, _J_BALL),
+    ):
+        for n in names_:
+            if n not in done_relief:
+                known = [jname(j) for j in joint_of_mj if jtype[j] == kind]
+                raise ModelError(
+                    f"{source}: {opt} '{n}': not a {'hinge' if kind == _J_HINGE else 'ball'} "
+                    f"joint of the import (those are: {', '.join(known) or 'none'})"
+                )
     if shifts:
         notes.append(
             "hinge coordinates measured from the middle of their range (pkmdyn's limit is "
@@ -855,6 +1155,10 @@ def import_mjcf(
         if n not in act_order:
             act_order.append(n)
             act_info.append(f"{n}: zero-torque actuator added (--actuate)")
+    for n in spins:
+        if n not in act_order:
+            act_order.append(n)
+            act_info.append(f"{n}: zero-torque actuator (a ball's spin, spin_balls)")
     if act_info:
         notes.append("actuators: " + "; ".join(act_info))
     for n, v in motor_max.items():
@@ -883,6 +1187,21 @@ def import_mjcf(
         )
 
     # ---- what is not expressible -----------------------------------------------------------------
+    if removed.meshes:
+        warns.append(
+            f"meshes removed before MuJoCo compiled the file ({removed.reason}): "
+            f"{removed.geoms} mesh geoms ({', '.join(sorted(set(removed.meshes)))}); they are "
+            "shapes for drawing and contacts, and no moving body took its mass from them"
+        )
+    if removed.mass_bodies:
+        warns.append(
+            "bodies fixed to the world whose MuJoCo mass came from a removed mesh (it does not "
+            "move): " + ", ".join(b[0] for b in removed.mass_bodies)
+        )
+    if removed.textures:
+        warns.append(
+            "textures removed (files absent; drawing only): " + ", ".join(removed.textures)
+        )
     for what, js in extras.items():
         warns.append(f"{what}: {', '.join(js)}")
     if unsupported_act:
@@ -966,7 +1285,17 @@ def import_mjcf(
     apply_friction_overlay(out, friction)
     if check:
         _check_determinate(
-            mm, d, out, closures, free_body, fixed_free, act_order, joints, unsupported_act, source
+            mm,
+            d,
+            out,
+            closures,
+            free_body,
+            fixed_free,
+            act_order,
+            joints,
+            unsupported_act,
+            source,
+            relieved,
         )
     return out
 
@@ -1006,6 +1335,10 @@ def _apply_extras(data: dict, extras: dict) -> None:
         data["load"] = dict(extras["load"])
 
 
+def _fmt(v) -> str:
+    return "(" + ", ".join(f"{x:.6g}" for x in np.where(np.abs(v) < 1e-12, 0.0, v)) + ")"
+
+
 def _model_name(mm, source: str) -> str:
     n = mm.names[: mm.names.index(b"\0")].decode() if mm.names else ""
     return n or Path(source).stem
@@ -1031,10 +1364,22 @@ def _eq_points(mm, d, e) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _check_determinate(
-    mm, d, out, closures, free_body, fixed_free, act_order, joints, unsupported_act, source
+    mm,
+    d,
+    out,
+    closures,
+    free_body,
+    fixed_free,
+    act_order,
+    joints,
+    unsupported_act,
+    source,
+    relieved=(),
 ):
     """One ModelError when the degrees of freedom differ from the actuators or the loop
-    closures are redundant (pkmdyn's reactions need a determinate machine)."""
+    closures are redundant (pkmdyn's reactions need a determinate machine). ``relieved``:
+    (body, centre, axis) of the second axes added by ``universal_hinges``, one closure-Jacobian
+    column each."""
     mujoco = _mujoco()
     # MuJoCo dofs of the import: every dof except those of fixed free bases
     skip = set()
@@ -1055,6 +1400,7 @@ def _check_determinate(
         mujoco.mj_forward(mm, d)
         eq = d.efc_type == int(mujoco.mjtConstraint.mjCNSTR_EQUALITY)
         J = d.efc_J.reshape(d.nefc, mm.nv)[eq][:, keep]
+        J = np.hstack([J] + [_relief_column(mm, d, d.efc_id[eq], *r)[:, None] for r in relieved])
     finally:
         mm.opt.disableflags, mm.opt.jacobian = saved
         d.eq_active[:] = eq_saved
@@ -1062,14 +1408,16 @@ def _check_determinate(
     if J.size:
         s = np.linalg.svd(J, compute_uv=False)
         rank = int(np.sum(s > 1e-9 * max(s[0], 1e-300)))
-    dof = len(keep) - rank
+    dof = J.shape[1] - rank
     redundant = J.shape[0] - rank
     na = len(act_order)
     if dof == na and redundant == 0:
         out.notes.append(f"degrees of freedom {dof} = actuators {na}; no redundant closure")
         return
     parts = [
-        f"{dof} degrees of freedom (MuJoCo dofs {len(keep)} - closure rank {rank}) but "
+        f"{dof} degrees of freedom (MuJoCo dofs {len(keep)}"
+        + (f" + {len(relieved)} universal_hinges axes" if relieved else "")
+        + f" - closure rank {rank}) but "
         f"{na} actuated joints"
     ]
     if na < dof:
@@ -1089,11 +1437,45 @@ def _check_determinate(
     if redundant:
         parts.append(
             f"{redundant} loop-closure directions are redundant (a planar loop closed by a "
-            "connect): the reactions along them are not unique in pkmdyn (docs/model.md §14.4)"
+            "connect): the reactions along them are not unique in pkmdyn (docs/model.md §14.4); "
+            "release them with --universal-hinge (a hinge of each such loop whose child "
+            "carries the connect)"
         )
     if free_body:
         parts.append("free bodies: " + ", ".join(f"body{b}" for b in free_body))
     raise ModelError(f"{source}: not a determinate machine for pkmdyn: " + "; ".join(parts))
+
+
+def _relief_column(mm, d, row_eq, body, centre, axis) -> np.ndarray:
+    """Closure-Jacobian column of a rotation about ``axis`` through ``centre`` (world) of the
+    subtree of MuJoCo ``body``: connect rows are world components of p1 - p2 (MuJoCo's)."""
+
+    def below(b):
+        while b > 0:
+            if b == body:
+                return True
+            b = int(mm.body_parentid[b])
+        return False
+
+    col = np.zeros(len(row_eq))
+    for e in np.unique(row_eq):
+        rows = np.flatnonzero(row_eq == e)
+        b1, b2 = _eq_bodies(mm, e)
+        p1, p2 = _eq_points(mm, d, e)
+        if mm.eq_type[e] != _E_CONNECT:
+            if below(b1) != below(b2):
+                raise ModelError(
+                    "universal_hinges: a weld closes the loop of a relieved hinge (only "
+                    "connects are supported)"
+                )
+            continue
+        v = np.zeros(3)
+        if below(b1):
+            v += np.cross(axis, p1 - centre)
+        if below(b2):
+            v -= np.cross(axis, p2 - centre)
+        col[rows] = v
+    return col
 
 
 # --------------------------------------------------------------------------------------------
