@@ -29,6 +29,8 @@ of the finger tips, is then absent on both sides).
 
 import importlib.util
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -358,6 +360,21 @@ def test_reliefs_and_couplings_are_listed():
         import_mjcf(CASSIE, **{**CASES["menagerie_agility_cassie"][1], "universal_hinges": ()})
     with pytest.raises(ModelError, match="spin_balls 'left-knee': not a ball"):
         import_mjcf(CASSIE, fix_base=True, spin_balls=("left-knee",), check=False)
+
+
+def test_cli_imports_cassie_with_the_reliefs(tmp_path):
+    out = tmp_path / "cassie.toml"
+    opts = CASES["menagerie_agility_cassie"][1]
+    cmd = [sys.executable, "-m", "pkmdyn.cli", "import", "mjcf", str(CASSIE), "-o", str(out)]
+    cmd += ["--fix-base"] + [f"--universal-hinge={n}" for n in opts["universal_hinges"]]
+    cmd += [f"--spin-ball={n}" for n in opts["spin_balls"]]
+    cmd += [f"--actuate={n}" for n in opts["actuate"]]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert "degrees of freedom 16 = actuators 16" in p.stdout
+    m = pkmdyn.load_model(out)
+    assert m.joint("left-plantar-rod").type == "universal"
+    assert "left-achilles-rod_spin" in m.actuators
 
 
 def test_gepetto_converter_reproduces_the_vendored_file():

@@ -16,7 +16,8 @@ translation reads only the compiled ``MjModel`` and MuJoCo's kinematics at the r
   axes → universal (the pattern of pkmdyn's own export), and a massless body (≤ 1e-6 kg)
   holding one hinge whose single child holds one hinge through the same point, perpendicular
   → universal (the intermediate body is dropped). Bodies fixed to the world are part of the
-  ground ``base``.
+  ground ``base``. Names are MuJoCo's (a body and a joint may share one: pkmdyn keeps
+  separate sets).
 * **Coordinates**: a hinge's pkmdyn coordinate is MuJoCo's qpos [rad], shifted by the middle
   of its ``range`` when it has one (pkmdyn's angle limit is |value| ≤ angle_max); a slide's is
   the child origin's position along the axis in the parent frame [m] (pkmdyn's stroke), shifted
@@ -27,6 +28,20 @@ translation reads only the compiled ``MjModel`` and MuJoCo's kinematics at the r
   ``freejoint`` closed by such constraints gets no tree joint of its own: pkmdyn keeps one of
   its closures as its tree joint (the free platform of pkmdyn's export). ``joint`` equalities
   (couplings) are refused unless ``drop_couplings``.
+* **Reliefs** (options, each listed): ``universal_hinges`` makes a hinge of a planar loop
+  closed by a ``connect`` a universal joint, its second axis normal to the hinge axis and to
+  the line from the hinge to the connect on its child body — the loop's out-of-plane closure
+  row, redundant for a spherical cut in a planar loop, is then independent: the out-of-plane
+  force at the connect is determined (zero under in-plane loads), the joint transmits no moment
+  about that axis, and the motion is unchanged (that axis stays at 0). ``spin_balls`` splits
+  a ball whose child is a rod closed by a ``connect`` (spherical at both ends: its spin about
+  the line through the two centres is a free coordinate) into a universal joint to a massless
+  cross and a revolute ``<ball>_spin`` about that line, a zero-torque actuated joint: the same
+  kinematics (away from the cross's lock at 90°), the spin a coordinate.
+* **Meshes**: mesh geoms whose files are absent (``meshes="auto"``; all with ``"drop"``) and
+  absent textures are removed before MuJoCo compiles the file (:func:`mjcf_spec`); exact for
+  the dynamics when every moving body's mass is its ``<inertial>`` or non-mesh geoms; a moving
+  body whose mass MuJoCo would compute from a removed mesh is refused, naming it.
 * **Actuators**: ``motor``, ``position``, ``general`` on a joint → that joint is actuated
   (pkmdyn computes the joint force itself; the actuator's dynamics, gains and ``gear`` are
   listed, and ``ctrlrange`` × ``gear`` of a motor on a hinge becomes its ``motor.torque_max_Nm``).
