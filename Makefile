@@ -1,5 +1,6 @@
 # Quick start: `make demo` (the paper study) and `make test` (lint + tests).
-# Both create or reuse the local virtual environment .venv.
+# Both create or reuse the local virtual environment .venv. The tests run on every core
+# (pytest-xdist), one test file per worker so that a file's fixtures are made once.
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 BIN := $(VENV)/bin
@@ -18,7 +19,7 @@ demo: $(BIN)/.installed
 
 test: $(BIN)/.installed chromium
 	$(BIN)/ruff check src tests bench examples
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto --dist loadfile
 
 # Chromium for the report's browser test only (tests/test_report.py loads interactive.html in
 # headless Chromium and skips, with the reason, where it is absent). Installs Debian's chromium
