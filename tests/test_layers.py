@@ -1,9 +1,10 @@
 """The import-layer contract: each package imports only the layers below it.
 
-Layers (low to high): errors, spatial, table -> _toml -> model, trajectory -> mechanisms | solver ->
-dynamics -> sim -> io | report -> studies -> cli and the package root. Siblings on one layer
-(mechanisms and solver; io and report) do not import each other. Checked on the source (every
-import statement, including those inside functions), so a violation fails CI.
+Layers (low to high): errors, spatial, table -> _toml, _checks -> model, trajectory ->
+mechanisms | solver -> dynamics -> sim -> io | report -> studies -> cli and the package root.
+Siblings on one layer (mechanisms and solver; io and report) do not import each other. Checked
+on the source (every import statement, including those inside functions), so a violation fails
+CI.
 
 And no import cycle, not even inside one layer: the module graph of the same statements has no
 strongly connected component of more than one module (an import inside a function only hides a
@@ -23,6 +24,7 @@ LAYER = {
     "_version": 0,
     "_jit": 0,
     "_toml": 0.5,  # reads TOML files; imports errors only
+    "_checks": 0.5,  # the API edge's argument checks; imports errors only
     "spatial": 0,
     "table": 0,
     "model": 1,

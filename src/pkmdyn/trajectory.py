@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
+from ._checks import real_array
 from .errors import InputError
 
 __all__ = [
@@ -80,6 +81,48 @@ class Trajectory:
     qdd: np.ndarray
     name: str = ""
     params: dict | None = None
+
+    def __post_init__(self):
+        """Convert the arrays to C-contiguous float64 and check them: t (N,) finite and
+        strictly increasing, q, qd, qdd (N, nq) of one shape and finite (InputError naming the
+        argument and the sample). N = 0 is allowed (its users refuse it with their context)."""
+        what = f"Trajectory {self.name!r}: " if self.name else "Trajectory: "
+        if not isinstance(self.name, str):
+            raise InputError(f"{what}name must be a str, got {type(self.name).__name__}")
+        if self.params is not None and not isinstance(self.params, dict):
+            raise InputError(
+                f"{what}params must be a dict or None, got {type(self.params).__name__}"
+            )
+        t = real_array(self.t, f"{what}t", "(N,) [s]")
+        if t.ndim != 1:
+            raise InputError(f"{what}t must have shape (N,) [s], got {t.shape}")
+        bad = ~np.isfinite(t)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise InputError(f"{what}t: sample {k} is not finite ({t[k]})")
+        step = np.diff(t)
+        if (step <= 0).any():
+            k = int(np.argmax(step <= 0)) + 1
+            raise InputError(
+                f"{what}t must be strictly increasing: sample {k} (t = {t[k]:.9g} s) follows "
+                f"t = {t[k - 1]:.9g} s"
+            )
+        object.__setattr__(self, "t", t)
+        shape = None
+        for key in ("q", "qd", "qdd"):
+            a = real_array(getattr(self, key), f"{what}{key}", "(N, nq)")
+            if a.ndim != 2 or a.shape[0] != t.size or (shape is not None and a.shape != shape):
+                want = f"({t.size}, {'nq' if shape is None else shape[1]})"
+                raise InputError(
+                    f"{what}{key} must have shape {want} (one row per sample of t, like q), "
+                    f"got {a.shape}"
+                )
+            bad = ~np.isfinite(a).all(axis=1)
+            if bad.any():
+                k = int(np.argmax(bad))
+                raise InputError(f"{what}{key}: sample {k} is not finite ({a[k].tolist()})")
+            shape = a.shape
+            object.__setattr__(self, key, a)
 
     def until(self, duration: float) -> Trajectory:
         """The samples with t <= t[0] + duration [s].

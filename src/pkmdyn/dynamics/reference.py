@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import flag, real_array
 from ..errors import InputError
 from ..mechanisms import BodyMotion, mechanism_for
 from ..solver import (
@@ -30,6 +31,7 @@ from ..solver import (
     solve_reactions,
 )
 from ..solver.forces import element_wrenches
+from ..solver.reactions import _check_times, _check_wrench
 from ..spatial import cross
 
 __all__ = [
@@ -46,12 +48,7 @@ def _states(mech, named: dict) -> list[np.ndarray]:
     """Check state arrays (N, nq) of one length N >= 1; InputError names the argument."""
     out = []
     for name, x in named.items():
-        try:
-            a = np.asarray(x, float)
-        except (TypeError, ValueError):
-            raise InputError(
-                f"{name} must be an array of numbers, got {type(x).__name__}"
-            ) from None
+        a = real_array(x, name, f"(N, {mech.nq})")
         if a.ndim == 1:
             a = a[None, :]
         if a.ndim != 2 or a.shape[1] != mech.nq:
@@ -73,30 +70,28 @@ def _states(mech, named: dict) -> list[np.ndarray]:
 
 
 def _wrench_arg(wrench_ext, N: int, name: str = "wrench_ext"):
-    """The external wrench as (6,) or (N, 6) floats [N, N·m]; InputError naming ``name`` for
-    another type or shape (a row count that differs from the N samples names both lengths:
-    nothing is truncated) or a value that is not finite (names the sample)."""
-    if wrench_ext is None:
-        return None
-    try:
-        we = np.asarray(wrench_ext, float)
-    except (TypeError, ValueError):
+    """The external wrench as (6,) or (N, 6) floats [N, N·m]
+    (:func:`pkmdyn.solver.reactions._check_wrench`: InputError naming ``name``)."""
+    return _check_wrench(wrench_ext, N, name)
+
+
+def _check_tau_rows(tau, N: int, na: int):
+    """Actuator forces (na,) (one row for all samples) or (N, na), finite [N]; InputError
+    naming ``tau`` otherwise (a row count that differs from N names both)."""
+    tau = real_array(tau, "tau", f"({na},) or (N, {na}) [N]")
+    if tau.ndim == 2 and tau.shape[1] == na and tau.shape[0] != N:
         raise InputError(
-            f"{name} must be an array of numbers, (6,) or (N, 6) [N, N·m], "
-            f"got {type(wrench_ext).__name__}"
-        ) from None
-    if we.ndim == 2 and we.shape[1] == 6 and we.shape[0] != N:
-        raise InputError(
-            f"{name} has {we.shape[0]} rows but there are {N} samples: give one row per sample "
-            "or one (6,) wrench for all (nothing is truncated or repeated)"
+            f"tau has {tau.shape[0]} rows but q has {N} samples: give one row per sample or "
+            f"one ({na},) row for all"
         )
-    if we.shape not in ((6,), (N, 6)):
-        raise InputError(f"{name} must have shape (6,) or ({N}, 6), got {we.shape}")
-    if not np.all(np.isfinite(we)):
-        k = int(np.argmax(~np.isfinite(we.reshape(-1, 6)).all(axis=1)))
-        at = "" if we.ndim == 1 else f", sample {k}"
-        raise InputError(f"{name}{at}: values must be finite, got {we.reshape(-1, 6)[k].tolist()}")
-    return we
+    if tau.shape not in ((na,), (N, na)):
+        raise InputError(f"tau must have shape ({na},) or ({N}, {na}), got {tau.shape}")
+    bad = ~np.isfinite(tau.reshape(-1, na)).all(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        at = "" if tau.ndim == 1 else f", sample {k}"
+        raise InputError(f"tau{at}: values must be finite, got {tau.reshape(-1, na)[k].tolist()}")
+    return tau
 
 
 def inverse_dynamics(
@@ -141,8 +136,8 @@ def inverse_dynamics(
     if not (isinstance(chunk, int) and chunk >= 1):
         raise InputError(f"chunk must be an integer >= 1, got {chunk!r}")
     N = q.shape[0]
-    if t is not None and np.shape(t) != (N,):
-        raise InputError(f"t must have shape ({N},), got {np.shape(t)}")
+    t = _check_times(t, N)
+    friction = flag(friction, "friction")
     we = _wrench_arg(wrench_ext, N)
     # blocks of samples that stay in cache, kinematics included, are measurably faster; with
     # keep_history one block, so that every iteration is kept for every sample
@@ -239,9 +234,9 @@ def joint_space(model, q, qd, *, wrench_ext=None, t=None) -> JointSpace:
     ``t`` (N,) [s] are the sample times, for force elements read from a file.
     """
     mech = mechanism_for(model)
-    q = np.atleast_2d(np.asarray(q, float))
-    qd = np.atleast_2d(np.asarray(qd, float))
+    q, qd = _states(mech, {"q": q, "qd": qd})
     wrench_ext = _wrench_arg(wrench_ext, q.shape[0])
+    t = _check_times(t, q.shape[0])
     Jcom, Jorg = body_jacobians(model, q)
     kin0 = mech.inverse(q, qd, np.zeros_like(q))
     bm = kin0.bodies
@@ -261,7 +256,7 @@ def joint_space(model, q, qd, *, wrench_ext=None, t=None) -> JointSpace:
         we = np.broadcast_to(np.asarray(wrench_ext, float), (q.shape[0], 6))
         Q_ext = np.einsum("nik,ni->nk", Jorg[:, k], we)
     if model.forces:
-        We, _ = element_wrenches(model, bm, None if t is None else np.asarray(t, float))
+        We, _ = element_wrenches(model, bm, t)
         Q_ext = Q_ext + np.einsum("nbik,nbi->nk", Jorg, We)
     return JointSpace(M=M, h=h, g=g, Q_ext=Q_ext, J=mech.jacobian(q), Jcom=Jcom, Jorg=Jorg, bias=bm)
 
@@ -337,15 +332,12 @@ def forward_dynamics(
     mech = mechanism_for(model)
     q, qd = _states(mech, {"q": q, "qd": qd})
     N, n = q.shape
-    tau = np.asarray(tau, float)
-    if tau.ndim == 2 and tau.shape[1] == mech.na and tau.shape[0] != N:
-        raise InputError(
-            f"tau has {tau.shape[0]} rows but q has {N} samples: give one row per sample or "
-            f"one ({mech.na},) row for all"
-        )
-    if tau.shape not in ((mech.na,), (N, mech.na)):
-        raise InputError(f"tau must have shape ({mech.na},) or ({N}, {mech.na}), got {tau.shape}")
+    tau = _check_tau_rows(tau, N, mech.na)
     wrench_ext = _wrench_arg(wrench_ext, N)
+    t = _check_times(t, N)
+    friction = flag(friction, "friction")
+    if s_init is not None:
+        s_init = real_array(s_init, "s_init", "(N, nf)")
     # one kinematics call: the actual state (qdd = 0) and the n unit velocities per sample
     qs, qds = _stack_unit_velocities(q)
     kin = mech.inverse(np.vstack([q, qs]), np.vstack([qd, qds]), np.zeros((N * (n + 1), n)))

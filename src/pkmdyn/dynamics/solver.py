@@ -15,15 +15,19 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._checks import flag, real_array
 from ..errors import ConvergenceError, InputError, SingularityError
 from ..mechanisms import BodyMotion, mechanism_for
 from ..solver import SolverOptions
+from ..solver.reactions import _check_wrench
 from .reference import (
+    _check_tau_rows,
     _com_jacobian,
     _stack_unit_velocities,
     forward_dynamics,
     inverse_dynamics,
 )
+from .reference import _states as _check_states
 
 __all__ = ["BACKENDS", "Solver"]
 
@@ -327,8 +331,9 @@ class Solver:
             raise InputError(f"unknown backend '{backend}' (known: {', '.join(BACKENDS)})")
         if options is not None and not isinstance(options, SolverOptions):
             raise InputError(f"options must be a SolverOptions, got {type(options).__name__}")
-        if not (isinstance(chunk, int) and chunk >= 1):
+        if not (isinstance(chunk, int) and not isinstance(chunk, bool) and chunk >= 1):
             raise InputError(f"chunk must be an integer >= 1, got {chunk!r}")
+        newton = flag(newton, "newton")
         if kinematics not in ("auto", "numpy"):
             raise InputError(f"kinematics must be 'auto' or 'numpy', got {kinematics!r}")
         self.model = model
@@ -411,18 +416,20 @@ class Solver:
         if outputs not in OUTPUTS:
             raise InputError(f"outputs must be one of {OUTPUTS}, got {outputs!r}")
         want_W = outputs == "all"
-        q = np.asarray(q, dtype=np.float64)
+        friction = flag(friction, "friction")
+        q = real_array(q, "q", f"({self.nq},) or (N, {self.nq})")
         if q.ndim == 1:
             return self._single_pose(q, qd, qdd, wrench_ext, friction, want_W)
         return self._batch_poses(q, qd, qdd, wrench_ext, friction, want_W)
 
     # ------------------------------------------------------------------------------------
     def _check_pose(self, name, x):
-        a = np.asarray(x, dtype=np.float64)
+        a = real_array(x, name, f"({self.nq},)")
         if a.shape != (self.nq,):
+            like = "" if name == "q" else " (q is one pose)"
             raise InputError(
                 f"{name} must have shape ({self.nq},) for one pose of mechanism "
-                f"'{self.mech.name}', got {np.shape(x)}"
+                f"'{self.mech.name}'{like}, got {a.shape}"
             )
         return a
 
@@ -431,7 +438,7 @@ class Solver:
         qd = self._check_pose("qd", qd)
         qdd = self._check_pose("qdd", qdd)
         has_ext = wrench_ext is not None
-        we = self._zero6 if not has_ext else np.asarray(wrench_ext, dtype=np.float64)
+        we = self._zero6 if not has_ext else real_array(wrench_ext, "wrench_ext", "(6,)")
         if we.shape != (6,):
             raise InputError(f"wrench_ext must have shape (6,) for one pose, got {we.shape}")
         if self.backend == "numpy":
@@ -459,21 +466,9 @@ class Solver:
             self._raise(info[None], np.array([0]), q[None], qd[None], qdd[None], we[None])
         return (tau, W) if want_W else tau
 
-    def _states(self, q, qd, qdd):
-        out = []
-        for name, x in (("q", q), ("qd", qd), ("qdd", qdd)):
-            a = np.ascontiguousarray(x, dtype=np.float64)
-            if a.ndim != 2 or a.shape[1] != self.nq:
-                raise InputError(
-                    f"{name} must have shape (N, {self.nq}) for mechanism '{self.mech.name}', "
-                    f"got {np.shape(x)}"
-                )
-            if out and a.shape[0] != out[0].shape[0]:
-                raise InputError(f"{name} has {a.shape[0]} samples, q has {out[0].shape[0]}")
-            out.append(a)
-        if out[0].shape[0] == 0:
-            raise InputError("q: no samples (N = 0)")
-        return out
+    def _states(self, **named):
+        """The batch states, checked as the numpy backend checks them (the same messages)."""
+        return _check_states(self.mech, named)
 
     def _numpy(self, q, qd, qdd, we, friction):
         return inverse_dynamics(
@@ -489,15 +484,11 @@ class Solver:
         )
 
     def _batch_poses(self, q, qd, qdd, wrench_ext, friction, want_W):
-        q, qd, qdd = self._states(q, qd, qdd)
+        q, qd, qdd = self._states(q=q, qd=qd, qdd=qdd)
         N = q.shape[0]
         has_ext = wrench_ext is not None
         if has_ext:
-            we = np.ascontiguousarray(wrench_ext, dtype=np.float64)
-            if we.shape not in ((6,), (N, 6)):
-                raise InputError(f"wrench_ext must have shape (6,) or ({N}, 6), got {we.shape}")
-            if not np.isfinite(we).all():
-                raise InputError("wrench_ext: values must be finite")
+            we = _check_wrench(wrench_ext, N)
             we2 = we[None] if we.ndim == 1 else we
         else:
             we2 = self._zero6[None]
@@ -558,7 +549,8 @@ class Solver:
         ------
         InputError, SingularityError, ConvergenceError
         """
-        q = np.asarray(q, dtype=np.float64)
+        friction = flag(friction, "friction")
+        q = real_array(q, "q", f"({self.nq},) or (N, {self.nq})")
         if self.backend == "numpy":
             return self._forward_numpy(q, qd, tau, wrench_ext, friction)
         self._fd_setup()
@@ -568,10 +560,16 @@ class Solver:
 
     def _forward_numpy(self, q, qd, tau, wrench_ext, friction):
         single = q.ndim == 1
+        if single:
+            q = self._check_pose("q", q)
+            qd = self._check_pose("qd", qd)[None]
+            tau = self._check_tau(tau)
+            if wrench_ext is not None:
+                wrench_ext = self._check_we(wrench_ext)
         fwd = forward_dynamics(
             self.model,
             q[None] if single else q,
-            np.asarray(qd, float)[None] if single else qd,
+            qd,
             tau,
             wrench_ext=wrench_ext,
             friction=friction,
@@ -605,13 +603,9 @@ class Solver:
     def _forward_single(self, q, qd, tau, wrench_ext, friction, out):
         q = self._check_pose("q", q)
         qd = self._check_pose("qd", qd)
-        tau = np.asarray(tau, dtype=np.float64)
-        if tau.shape != (self.na,):
-            raise InputError(f"tau must have shape ({self.na},) for one pose, got {tau.shape}")
+        tau = self._check_tau(tau)
         has_ext = wrench_ext is not None
-        we = self._zero6 if not has_ext else np.asarray(wrench_ext, dtype=np.float64)
-        if we.shape != (6,):
-            raise InputError(f"wrench_ext must have shape (6,) for one pose, got {we.shape}")
+        we = self._zero6 if not has_ext else self._check_we(wrench_ext)
         qdd = np.empty(self.nq) if out is None else out
         info = self._fd_info
         if self._fd_packed is not None:
@@ -643,6 +637,24 @@ class Solver:
             self._raise_fd(info[None], np.array([0]), q[None], qd[None], we[None])
         return qdd
 
+    def _check_tau(self, tau):
+        """Actuator forces (na,) of one pose, finite [N]."""
+        tau = real_array(tau, "tau", f"({self.na},) [N]")
+        if tau.shape != (self.na,):
+            raise InputError(f"tau must have shape ({self.na},) for one pose, got {tau.shape}")
+        if not np.isfinite(tau).all():
+            raise InputError(f"tau: values must be finite, got {tau.tolist()}")
+        return tau
+
+    def _check_we(self, wrench_ext):
+        """External wrench (6,) of one pose, finite [N, N·m]."""
+        we = real_array(wrench_ext, "wrench_ext", "(6,)")
+        if we.shape != (6,):
+            raise InputError(f"wrench_ext must have shape (6,) for one pose, got {we.shape}")
+        if not np.isfinite(we).all():
+            raise InputError(f"wrench_ext: values must be finite, got {we.tolist()}")
+        return we
+
     def _fd_motion(self, q, qd):
         """Numpy kinematics of N poses: body motion at (q, qd, 0) and COM Jacobians."""
         N, n = q.shape
@@ -657,19 +669,13 @@ class Solver:
         return bias, J
 
     def _forward_batch(self, q, qd, tau, wrench_ext, friction):
-        q, qd = self._states(q, qd, qd)[:2]
+        q, qd = self._states(q=q, qd=qd)
         N = q.shape[0]
-        tau = np.ascontiguousarray(tau, dtype=np.float64)
-        if tau.shape not in ((self.na,), (N, self.na)):
-            raise InputError(
-                f"tau must have shape ({self.na},) or ({N}, {self.na}), got {tau.shape}"
-            )
+        tau = _check_tau_rows(tau, N, self.na)
         tau2 = tau[None] if tau.ndim == 1 else tau
         has_ext = wrench_ext is not None
         if has_ext:
-            we = np.ascontiguousarray(wrench_ext, dtype=np.float64)
-            if we.shape not in ((6,), (N, 6)):
-                raise InputError(f"wrench_ext must have shape (6,) or ({N}, 6), got {we.shape}")
+            we = _check_wrench(wrench_ext, N)
             we2 = we[None] if we.ndim == 1 else we
         else:
             we2 = self._zero6[None]

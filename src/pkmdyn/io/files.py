@@ -9,10 +9,12 @@ column are stated beside the data.
 from __future__ import annotations
 
 import csv
+from os import PathLike
 from pathlib import Path
 
 import numpy as np
 
+from .._checks import flag, real_number
 from ..errors import InputError
 from ..mechanisms import mechanism_for
 from ..table import Table
@@ -326,11 +328,17 @@ def read_trajectory(
     LimitError, SingularityError
         A sample violates a limit of the model (when ``check``).
     """
+    if not isinstance(path, str | PathLike):
+        raise InputError(
+            f"read_trajectory: path must be a file path (str or Path), got {type(path).__name__}"
+        )
+    mech = mechanism_for(model)
+    smooth_hz = real_number(smooth_hz, "smooth_hz", unit="Hz", none=True)
+    check = flag(check, "check")
     path = Path(path)
     data = read_columns(path, "trajectory", min_rows=1)
     if "t" not in data:
         raise InputError(f"{path}: missing column 't' (columns: {', '.join(data)})")
-    mech = mechanism_for(model)
     q_cols, p_cols = mech.coordinates, mech.task_coordinates
     if all(c in data for c in q_cols):
         names, kind = q_cols, "q"

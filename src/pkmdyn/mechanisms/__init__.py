@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import weakref
 
+from .._checks import real_number
 from ..errors import InputError, ModelError
 from ..model import Model
 from ..model import load_model as _load_file
@@ -160,6 +161,7 @@ def default_path(model: Model, *, dt: float | None = None, lazy: bool = False):
     name = model.defaults.get("trajectory") or (mech.paths[0] if mech.paths else None)
     if name is None:
         raise ModelError(f"{model.source}: no default trajectory; give a trajectory file")
+    dt = real_number(dt, "default_path: dt", unit="s", none=True)
     step = dt if dt is not None else model.defaults.get("dt", 1e-3)
     if lazy and mech.lazy_paths:
         return mech.path(name, dt=step, lazy=True)

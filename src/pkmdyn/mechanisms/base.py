@@ -13,6 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .._checks import real_array
 from ..errors import ConvergenceError, InputError, LimitError, ModelError, SingularityError
 from ..spatial import cross, dot, rot_x, rot_y
 
@@ -138,10 +139,7 @@ def as_samples(x, name: str, width: int) -> np.ndarray:
 
     Raises InputError naming ``name`` for any other shape or a non-finite value.
     """
-    try:
-        a = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be an array of numbers, got {type(x).__name__}") from None
+    a = real_array(x, name, f"(N, {width})")
     if a.ndim == 1:
         a = a[None, :]
     if a.ndim != 2 or a.shape[1] != width:

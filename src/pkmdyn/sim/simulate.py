@@ -8,13 +8,25 @@ a finer fixed step (docs/model.md §8), on a choice of backend.
 
 from __future__ import annotations
 
+import numpy as np
+
+from .._checks import real_array, real_number
 from ..errors import InputError
+from ..trajectory import Trajectory
+from .controllers import Controller
 from .integrators import INTEGRATORS
 from .loop import SimulationResult, check_loop, check_state
 from .plant import Plant
 from .reference import simulate_numpy
 
-__all__ = ["BACKENDS", "SimulationResult", "check_loop", "check_state", "simulate"]
+__all__ = [
+    "BACKENDS",
+    "SimulationResult",
+    "check_arguments",
+    "check_loop",
+    "check_state",
+    "simulate",
+]
 
 
 def _numpy():
@@ -31,6 +43,47 @@ def _numba():
 #: (without ``backend``); ``numba`` is loaded on first use, so importing pkmdyn.sim does not
 #: import numba
 BACKENDS = {"numpy": _numpy, "numba": _numba}
+
+
+def check_arguments(plant, controllers, traj, wrench_ext, dt_plant, method, friction_rtol,
+                    progress):  # fmt: skip
+    """The types and values of :func:`simulate`'s arguments, checked before either backend
+    runs (InputError naming the argument). Returns (wrench_ext (6,) or None, dt_plant [s],
+    friction_rtol)."""
+    if not isinstance(plant, Plant):
+        raise InputError(
+            f"plant must be a Plant (pkmdyn.sim.make_plant or true_friction_plant), got "
+            f"{type(plant).__name__}"
+        )
+    if isinstance(controllers, str) or not isinstance(controllers, list | tuple):
+        raise InputError(
+            "controllers must be a list of Controller (pkmdyn.sim.make_controller), got "
+            f"{type(controllers).__name__}"
+        )
+    for i, c in enumerate(controllers):
+        if not isinstance(c, Controller):
+            raise InputError(f"controllers[{i}] must be a Controller, got {type(c).__name__}")
+    if not isinstance(traj, Trajectory):
+        raise InputError(
+            f"traj must be a Trajectory (sampled at the control instants), got "
+            f"{type(traj).__name__}"
+        )
+    if wrench_ext is not None:
+        wrench_ext = real_array(wrench_ext, "wrench_ext", "(6,) [N, N·m]")
+        if wrench_ext.shape != (6,):
+            raise InputError(
+                f"wrench_ext must have shape (6,) (a constant load) [N, N·m], got "
+                f"{wrench_ext.shape}"
+            )
+        if not np.isfinite(wrench_ext).all():
+            raise InputError(f"wrench_ext: values must be finite, got {wrench_ext.tolist()}")
+    dt_plant = real_number(dt_plant, "dt_plant", unit="s")
+    if not isinstance(method, str) or method not in INTEGRATORS:
+        raise InputError(f"method: unknown integrator {method!r} (known: {', '.join(INTEGRATORS)})")
+    friction_rtol = real_number(friction_rtol, "friction_rtol", strict=False)
+    if progress is not None and not callable(progress):
+        raise InputError(f"progress must be callable (k, K) or None, got {type(progress).__name__}")
+    return wrench_ext, dt_plant, friction_rtol
 
 
 def simulate(
@@ -80,10 +133,11 @@ def simulate(
         near a singularity (checked at every control instant; names the controller, time and
         limit). The simulation stops there: no result for a plant outside its workspace.
     """
-    if method not in INTEGRATORS:
-        raise InputError(f"unknown integrator '{method}' (known: {', '.join(INTEGRATORS)})")
-    if backend not in BACKENDS:
-        raise InputError(f"unknown backend '{backend}' (known: {', '.join(BACKENDS)})")
+    if not isinstance(backend, str) or backend not in BACKENDS:
+        raise InputError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
+    wrench_ext, dt_plant, friction_rtol = check_arguments(
+        plant, controllers, traj, wrench_ext, dt_plant, method, friction_rtol, progress
+    )
     return BACKENDS[backend]()(
         plant,
         controllers,

@@ -12,10 +12,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
+from .._checks import flag, real_array
 from ..errors import ConvergenceError, InputError, SingularityError
+from ..model import Model
 from ..spatial import cross, dot
 from ..table import Table, summary_html, summary_text
 from .forces import element_wrenches
@@ -313,20 +316,41 @@ def _linear(model, geo, com, inertial, applied, *, method, t, tau_known=None, K=
         raise SingularityError(f"reaction system singular at {_where(t, k, offset)}") from None
 
 
-def _check_wrench(wrench_ext, N: int):
+def _check_wrench(wrench_ext, N: int, name: str = "wrench_ext"):
+    """The external wrench as (6,) or (N, 6) float64 [N, N·m], or None; InputError naming
+    ``name`` for another type (:func:`pkmdyn._checks.real_array`) or shape (a row count that
+    differs from the N samples names both lengths: nothing is truncated) or a value that is not
+    finite (names the sample)."""
     if wrench_ext is None:
         return None
-    we = np.asarray(wrench_ext, float)
+    we = real_array(wrench_ext, name, "(6,) or (N, 6) [N, N·m]")
     if we.ndim == 2 and we.shape[1] == 6 and we.shape[0] != N:
         raise InputError(
-            f"wrench_ext has {we.shape[0]} rows but there are {N} samples: give one row per "
-            "sample or one (6,) wrench for all"
+            f"{name} has {we.shape[0]} rows but there are {N} samples: give one row per sample "
+            "or one (6,) wrench for all (nothing is truncated or repeated)"
         )
     if we.shape not in ((6,), (N, 6)):
-        raise InputError(f"wrench_ext must have shape (6,) or ({N}, 6), got {we.shape}")
+        raise InputError(f"{name} must have shape (6,) or ({N}, 6), got {we.shape}")
     if not np.all(np.isfinite(we)):
-        raise InputError("wrench_ext: values must be finite")
+        k = int(np.argmax(~np.isfinite(we.reshape(-1, 6)).all(axis=1)))
+        at = "" if we.ndim == 1 else f", sample {k}"
+        raise InputError(f"{name}{at}: values must be finite, got {we.reshape(-1, 6)[k].tolist()}")
     return we
+
+
+def _check_times(t, N: int, name: str = "t"):
+    """Sample times (N,) [s] as float64 for messages, or None; InputError naming ``name``
+    for another type, shape or a value that is not finite."""
+    if t is None:
+        return None
+    a = real_array(t, name, f"({N},) [s]")
+    if a.shape != (N,):
+        raise InputError(f"{name} must have shape ({N},), got {a.shape}")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise InputError(f"{name}: sample {k} is not finite ({a[k]})")
+    return a
 
 
 def solve_reactions(
@@ -371,8 +395,11 @@ def solve_reactions(
         The friction iteration did not converge (message names the worst sample and time).
     """
     opt = _check_options(options)
+    motion = _check_motion(model, motion)
     N = motion.r.shape[0]
     wrench_ext = _check_wrench(wrench_ext, N)
+    t = _check_times(t, N)
+    friction = flag(friction, "friction")
     com, inertial, applied = body_wrenches(model, motion, wrench_ext, t=t)
     geo = geometry(model, motion, eps=opt.eps)
     lin = _linear(model, geo, com, inertial, applied, method=opt.method, t=t, offset=sample_offset)
@@ -392,6 +419,41 @@ def solve_reactions(
         offset=sample_offset,
     )
     return _with_element_power(model, motion, result, t)
+
+
+#: the fields of a body motion (pkmdyn.mechanisms.BodyMotion) and their trailing shapes
+_MOTION = {"R": (3, 3), "r": (3,), "v": (3,), "a": (3,), "w": (3,), "wd": (3,)}
+
+
+def _check_motion(model, motion):
+    """``motion`` (a BodyMotion of N >= 1 samples of the model's nb bodies) with float64
+    C-contiguous finite fields; InputError naming ``motion`` and the field otherwise."""
+    if not isinstance(model, Model):
+        raise InputError(
+            f"model must be a Model (pkmdyn.load_model(name or file)), got {type(model).__name__}"
+        )
+    if not all(hasattr(motion, f) for f in _MOTION):
+        raise InputError(
+            "motion must be a BodyMotion (the 'bodies' of a mechanism's kinematics, fields "
+            f"{', '.join(_MOTION)}), got {type(motion).__name__}"
+        )
+    nb = len(model.bodies)
+    fields = {}
+    for f, tail in _MOTION.items():
+        a = real_array(getattr(motion, f), f"motion.{f}")
+        N = fields["R"].shape[0] if fields else (a.shape[0] if a.ndim else 0)
+        if a.shape != (N, nb, *tail) or N == 0:
+            want = ", ".join(map(str, (N or "N", nb, *tail)))
+            raise InputError(f"motion.{f} must have shape ({want}) (N >= 1), got {a.shape}")
+        if not np.isfinite(a).all():
+            k = int(np.argmax(~np.isfinite(a.reshape(N, -1)).all(axis=1)))
+            raise InputError(f"motion.{f}: sample {k} is not finite")
+        fields[f] = a
+    if all(fields[f] is getattr(motion, f) for f in _MOTION):
+        return motion
+    if dataclasses.is_dataclass(motion):
+        return dataclasses.replace(motion, **fields)
+    return SimpleNamespace(**fields)
 
 
 def _with_element_power(model, motion, result: ReactionResult, t) -> ReactionResult:

@@ -35,11 +35,13 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from .._checks import real_array, real_number
 from ..errors import ConvergenceError, InputError, ModelError
 from ..mechanisms import mechanism_for
 from ..solver import CoulombViscous, SolverOptions, Stribeck, geometry, sign
 from ..solver.friction import LUGRE_SIGMA0, LUGRE_SIGMA1
 from ..solver.reactions import _check_wrench, _linear, _normal_load, body_wrenches
+from ..trajectory import Trajectory
 
 __all__ = [
     "GROUPINGS",
@@ -458,19 +460,23 @@ def identify(
     opt = options if options is not None else SolverOptions()
     if not isinstance(opt, SolverOptions):
         raise InputError(f"options must be a SolverOptions, got {type(opt).__name__}")
-    if not (isinstance(max_iter, int) and max_iter >= 1):
+    if isinstance(max_iter, bool) or not (isinstance(max_iter, int) and max_iter >= 1):
         raise InputError(f"max_iter must be an integer >= 1, got {max_iter!r}")
-    if not (tol > 0 and math.isfinite(tol)):
-        raise InputError(f"tol must be finite and > 0, got {tol!r}")
-    if law not in ID_LAWS:
+    tol = real_number(tol, "tol")
+    rcond = real_number(rcond, "rcond")
+    rel_std_max = real_number(rel_std_max, "rel_std_max")
+    if not isinstance(law, str) or law not in ID_LAWS:
         raise InputError(f"law must be one of {', '.join(ID_LAWS)}, got {law!r}")
-    if v_r is not None and not (math.isfinite(v_r) and v_r > 0):
-        raise InputError(f"v_r must be finite and > 0 (m/s or rad/s) or None, got {v_r!r}")
+    v_r = real_number(v_r, "v_r", unit="m/s or rad/s", none=True)
     mech = mechanism_for(model)
-    q, qd, qdd = (np.atleast_2d(np.asarray(x, float)) for x in (traj.q, traj.qd, traj.qdd))
+    if not isinstance(traj, Trajectory):
+        raise InputError(
+            f"traj must be a Trajectory (the measured motion), got {type(traj).__name__}"
+        )
+    q, qd, qdd = traj.q, traj.qd, traj.qdd
     N = q.shape[0]
     na = model.topology.n_act
-    tau_m = np.asarray(tau_measured, float)
+    tau_m = real_array(tau_measured, "tau_measured", f"({N}, {na}) [N]")
     if tau_m.shape != (N, na):
         raise InputError(
             f"tau_measured must have shape ({N}, {na}) (samples of the trajectory, actuators "
@@ -627,6 +633,17 @@ def identify(
     L0 = loads(s0)
     X, Ac0 = regressor(L0)
     bad_groups, sets = _separable(X, part_norms(Ac0), col_group, gnames, rcond)
+    if len(bad_groups) == ng:  # nothing to fit: an error, not a result of None everywhere
+        if not moving.any():
+            why = f"no joint moves (every joint rate is below eps = {opt.eps:g} m/s or rad/s)"
+        elif all(len(g) == 1 for g in sets):
+            why = "no group is excited (the moving joints carry no normal load)"
+        else:
+            why = "the groups cannot be told apart on this trajectory"
+        raise InputError(
+            f"identify: no friction coefficient is identifiable from these {N} samples: {why}; "
+            "use a trajectory that moves the joints under load"
+        )
     fit_cols = np.flatnonzero(~np.isin(col_group, sorted(bad_groups)))
     fixed_cols = np.flatnonzero(np.isin(col_group, sorted(bad_groups)))
     # start: the linear fit on the frictionless loads (bad groups at the model's values)

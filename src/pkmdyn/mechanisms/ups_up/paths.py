@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..._checks import real_array, real_number
 from ...errors import InputError
 from ...trajectory import LazyTrajectory, Trajectory
 
@@ -45,14 +46,16 @@ def paper_circle(
         Return a :class:`LazyTrajectory` (sampled block by block by whoever uses it, limits
         checked per block) instead of the sampled :class:`Trajectory`.
     """
-    if not (dt > 0 and duration > 0 and period > 0 and radius >= 0):
-        raise InputError(
-            f"paper circle: need dt, duration, period > 0 and radius >= 0 "
-            f"(got dt={dt}, duration={duration}, period={period}, radius={radius})"
-        )
+    dt = real_number(dt, "paper circle: dt", unit="s")
+    duration = real_number(duration, "paper circle: duration", unit="s")
+    period = real_number(period, "paper circle: period", unit="s")
+    radius = real_number(radius, "paper circle: radius", unit="m", strict=False)
+    c = real_array(centre, "paper circle: centre", "(3,) [m]")
+    if c.shape != (3,) or not np.isfinite(c).all():
+        raise InputError(f"paper circle: centre must be 3 finite numbers [m], got {c.tolist()}")
     n = int(round(duration / dt)) + 1
     w = 2.0 * np.pi / period
-    cx, cy, cz = (float(v) for v in centre)
+    cx, cy, cz = (float(v) for v in c)
 
     def motion(t):
         c, s = np.cos(w * t), np.sin(w * t)
