@@ -171,6 +171,52 @@ def test_sigkill_of_dynamics_then_next_run_succeeds(tmp_path):
     assert leftovers(tmp_path) == []
 
 
+def _snapshot(folder):
+    """{name: bytes} of every file in ``folder`` (recursively)."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
+
+
+def test_sigkill_of_paper_then_next_run_recovers_and_never_mixes(tmp_path):
+    """``paper`` killed by SIGKILL while it writes: the folder keeps the earlier run byte for
+    byte, the stale lock is recovered (and said so) by the next run, which replaces the folder
+    as a whole (its manifest lists exactly the files it holds)."""
+    target = tmp_path / "study"
+    cmd = [sys.executable, "-m", "pkmdyn.cli", "paper", "--out", str(target)]
+    small = ["--dt", "0.05", "--control-duration", "0.01"]
+    first = subprocess.run(cmd + small, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    before = _snapshot(target)
+    p = subprocess.Popen(
+        cmd + ["--dt", "0.002", "--control-duration", "0.5"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    deadline = time.time() + 60
+    while not list(tmp_path.glob(".study.pkmdyn-tmp-*")) and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(1.0)  # well inside the run: it holds the lock and has written some files
+    assert p.poll() is None, p.communicate()
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    assert (tmp_path / ".study.pkmdyn-lock").exists()  # left behind by the killed run
+    assert _snapshot(target) == before  # nothing of the killed run reached the folder
+    again = subprocess.run(
+        cmd + ["--dt", "0.04", "--control-duration", "0.01"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert again.returncode == 0, again.stderr
+    assert again.stderr.startswith("note: recovered the stale lock"), again.stderr
+    assert f"pid {p.pid}" in again.stderr
+    after = _snapshot(target)
+    man = json.loads(after["manifest.json"])
+    assert {f["file"] for f in man["files"]} == set(after) - {"manifest.json"}
+    assert man["run"] != json.loads(before["manifest.json"])["run"]  # the new run's record
+    assert after["dynamics.csv"] != before["dynamics.csv"]  # and its outputs (dt 0.04 s)
+    assert leftovers(tmp_path) == []
+
+
 # ------------------------------------------------------------------ 3. sweep as a transaction
 
 

@@ -560,3 +560,150 @@ def test_clean_calls_agree_across_backends():
 def test_solver_options_are_checked():
     with pytest.raises(InputError, match="rtol"):
         SolverOptions(rtol=-1.0)
+
+
+# ------------------------------------------------------------------ identify: nothing to fit
+
+
+def _at_rest():
+    """21 samples at the first pose of the default path, every rate and acceleration zero."""
+    d = data()
+    tr = d["id_tr"]
+    q = np.repeat(tr.q[:1], tr.size, axis=0)
+    rest = pkmdyn.Trajectory(tr.t, q, np.zeros_like(q), np.zeros_like(q), "at rest")
+    we = d["we"]
+    tau = pkmdyn.inverse_dynamics(d["model"], rest.q, rest.qd, rest.qdd, wrench_ext=we).tau
+    return rest, tau
+
+
+@pytest.mark.parametrize("law", ["coulomb_viscous", "stribeck"])
+@pytest.mark.parametrize("groups", ["type", "joint", "all"])
+def test_identify_refuses_data_that_identify_nothing(groups, law):
+    """At rest no joint moves: no coefficient can be fitted. Before, every group came back
+    ``None`` with a normal return (the CLI exited 0 and wrote an identified model)."""
+    from pkmdyn.studies.identify import identify
+
+    rest, tau = _at_rest()
+    assert np.abs(tau).max() > 100.0  # the static forces are there; the rates are not
+    with pytest.raises(
+        InputError,
+        match="no friction coefficient is identifiable from these 21 samples: no joint moves",
+    ):
+        identify(data()["model"], rest, tau, wrench_ext=data()["we"], groups=groups, law=law)
+    with pytest.raises(InputError, match="tau_measured is zero at all 21 samples"):
+        identify(data()["model"], data()["id_tr"], np.zeros((21, 3)), wrench_ext=data()["we"])
+
+
+def _csv(path, header, cols):
+    np.savetxt(path, np.column_stack(cols), delimiter=",", header=header, comments="", fmt="%.17g")
+    return path
+
+
+@pytest.mark.parametrize("case", ["at_rest", "zero_forces"])
+def test_cli_identify_of_data_that_identify_nothing(case, tmp_path, capsys):
+    from conftest import cli
+
+    rest, tau = _at_rest()
+    tr = rest if case == "at_rest" else pkmdyn.default_path(data()["model"], dt=0.01).until(1.0)
+    if case == "zero_forces":
+        tau = np.zeros((tr.size, 3))
+    f = _csv(tmp_path / "q.csv", "t,alpha,beta,l4", [tr.t, tr.q])
+    m = _csv(tmp_path / "tau.csv", "t,tau1,tau2,tau3", [tr.t, tau])
+    code, out, err = cli(
+        capsys, "identify", "--trajectory", f, "--measured", m, "--out", tmp_path / "o"
+    )
+    assert code == 2, (out, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    want = {"at_rest": "no joint moves", "zero_forces": "tau_measured is zero at all"}[case]
+    assert want in err, err
+    assert not (tmp_path / "o").exists()  # nothing written: no meaningless numbers on disk
+
+
+# ------------------------------------------------------------------ a model without mass
+
+
+@functools.cache
+def _massless_file():
+    import tempfile
+    from importlib import resources
+    from pathlib import Path
+
+    text = resources.files("pkmdyn.model.presets").joinpath("lomp.toml").read_text()
+    text, n = re.subn(r"\bmass = [0-9.]+", "mass = 0.0", text)
+    assert n > 10
+    f = Path(tempfile.mkdtemp(prefix="pkmdyn-massless-")) / "massless.toml"
+    f.write_text(text)
+    return f
+
+
+MASSLESS = (
+    r"forward dynamics at sample 0: the mass matrix M\(q\) is singular \(eigenvalues 0 to 0\): "
+    r"some coordinate moves no mass or inertia; bodies of zero mass: 0\(housing1\), "
+)
+
+
+def test_massless_model_loads_for_statics_and_refuses_forward_dynamics():
+    """A model whose moving bodies all have mass 0 is a valid statics model (inverse dynamics:
+    the forces are the load's and friction's only), but forward dynamics and simulation need
+    M(q) positive definite: a ModelError naming the sample, the massless bodies and the field,
+    the same on both backends (before: "reaction system singular at sample 0", no reason)."""
+    from pkmdyn.dynamics import singular_mass_matrix
+
+    m = pkmdyn.load_model(_massless_file())
+    assert m.total_mass == 0.0
+    tr = data()["tr"]
+    res = pkmdyn.inverse_dynamics(m, tr.q, tr.qd, tr.qdd, wrench_ext=np.zeros(6), friction=False)
+    np.testing.assert_array_equal(res.tau, 0.0)  # nothing to carry: exactly zero
+    with pytest.raises(pkmdyn.ModelError, match=MASSLESS):
+        pkmdyn.forward_dynamics(m, tr.q, tr.qd, np.zeros(3))
+    msgs = set()
+    for b in BACKENDS:
+        with pytest.raises(pkmdyn.ModelError, match=MASSLESS) as ex:
+            pkmdyn.Solver(m, b).forward(tr.q, tr.qd, np.zeros(3))
+        msgs.add(str(ex.value))
+    assert len(msgs) == 1
+    # the check has no false alarm: lomp's massless sleeve is carried by its branch
+    assert singular_mass_matrix(data()["model"], tr.q) is None
+    assert singular_mass_matrix(m, tr.q)[0] == 0
+
+
+def test_massless_model_refuses_simulation_on_both_backends(tmp_path, capsys):
+    from conftest import cli
+    from pkmdyn.sim import Gains, make_controller, simulate, true_friction_plant
+
+    m = pkmdyn.load_model(_massless_file())
+    tr = data()["tr"]
+    ctrl = [make_controller("feedforward_pd", m, tr, gains=Gains((1e4,) * 3, (1e2,) * 3))]
+    msgs = set()
+    for b in BACKENDS:
+        with pytest.raises(
+            pkmdyn.ModelError, match="the plant cannot be simulated from t = 0 s: the mass matrix M"
+        ) as ex:
+            simulate(true_friction_plant(m), ctrl, tr, dt_plant=1e-3, backend=b)
+        msgs.add(str(ex.value))
+    assert len(msgs) == 1
+    code, _, err = cli(
+        capsys,
+        "control",
+        "--model",
+        _massless_file(),
+        "--duration",
+        "0.01",
+        "--out",
+        tmp_path / "o",
+    )
+    assert code == 2 and err.startswith("error: ") and len(err.strip().splitlines()) == 1, err
+    assert "bodies of zero mass" in err and "reaction system singular" not in err
+
+
+def test_negative_mass_is_refused_at_load(tmp_path):
+    text = _massless_file().read_text().replace("mass = 0.0", "mass = -1.0", 1)
+    f = tmp_path / "negative.toml"
+    f.write_text(text)
+    with pytest.raises(
+        pkmdyn.ModelError,
+        match=r"field 'bodies\[0\]\(housing1\)\.parts\[0\]\."
+        r"mass': Input should be greater than or equal to 0",
+    ):
+        pkmdyn.load_model(f)

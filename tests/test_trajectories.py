@@ -143,5 +143,5 @@ def test_forward_kinematics_unreachable(model):
 
 
 def test_bad_circle_parameters(model):
-    with pytest.raises(InputError, match="need dt, duration, period > 0"):
+    with pytest.raises(InputError, match=r"paper circle: dt must be a finite number > 0 s"):
         paper_circle(model, dt=0.0)

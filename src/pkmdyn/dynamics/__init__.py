@@ -24,6 +24,7 @@ from .reference import (
     generalised_friction,
     inverse_dynamics,
     joint_space,
+    singular_mass_matrix,
 )
 
 __all__ = [
@@ -35,6 +36,7 @@ __all__ = [
     "generalised_friction",
     "inverse_dynamics",
     "joint_space",
+    "singular_mass_matrix",
 ]
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import flag, real_array
-from ..errors import InputError
+from ..errors import InputError, ModelError, SingularityError
 from ..mechanisms import BodyMotion, mechanism_for
 from ..solver import (
     ForwardResult,
@@ -41,6 +41,7 @@ __all__ = [
     "generalised_friction",
     "inverse_dynamics",
     "joint_space",
+    "singular_mass_matrix",
 ]
 
 
@@ -261,6 +262,62 @@ def joint_space(model, q, qd, *, wrench_ext=None, t=None) -> JointSpace:
     return JointSpace(M=M, h=h, g=g, Q_ext=Q_ext, J=mech.jacobian(q), Jcom=Jcom, Jorg=Jorg, bias=bm)
 
 
+#: M(q) counts as singular when its smallest eigenvalue is below this fraction of its largest
+MASS_RTOL = 1e-12
+
+
+def singular_mass_matrix(model, q, *, block: int = 4096) -> tuple[int, str] | None:
+    """The first sample at which the generalised mass matrix M(q) is singular, and why.
+
+    Forward dynamics and simulation need M(q) (:func:`joint_space`) positive definite: every
+    coordinate must move some mass or inertia. A model whose moving bodies are massless (or
+    whose only mass is point masses on an axis it turns about) has none; its inverse dynamics
+    (statics) are fine, its forward dynamics are not.
+
+    Parameters
+    ----------
+    model : Model
+    q : ndarray (N, nq)
+        Poses in the mechanism's units.
+
+    Returns
+    -------
+    (k, message) or None
+        The sample index and a one-line reason naming the massless bodies and the field to
+        set, or None when M is positive definite at every sample (smallest eigenvalue above
+        ``MASS_RTOL`` times the largest).
+    """
+    q = np.atleast_2d(np.asarray(q, float))
+    for a in range(0, q.shape[0], block):
+        M = joint_space(model, q[a : a + block], np.zeros_like(q[a : a + block])).M
+        ev = np.linalg.eigvalsh(M)  # (n, nq), ascending
+        bad = ev[:, 0] <= MASS_RTOL * np.maximum(ev[:, -1], 0.0)
+        if not bad.any():
+            continue
+        k = int(np.argmax(bad))
+        massless = [f"{i}({b.name})" for i, b in enumerate(model.bodies) if b.mass <= 0.0]
+        which = (
+            f"bodies of zero mass: {', '.join(massless)} (field 'bodies[i].mass' or their "
+            "parts' 'mass')"
+            if massless
+            else "check the bodies' inertias (field 'bodies[i].inertia' or their parts)"
+        )
+        return a + k, (
+            f"the mass matrix M(q) is singular (eigenvalues {ev[k, 0]:.3g} to {ev[k, -1]:.3g}): "
+            f"some coordinate moves no mass or inertia; {which}; forward dynamics and "
+            "simulation need mass on every moving direction"
+        )
+    return None
+
+
+def _raise_if_massless(model, q, where: str) -> None:
+    """ModelError naming the sample when M(q) is singular there (else nothing)."""
+    found = singular_mass_matrix(model, q)
+    if found is not None:
+        k, why = found
+        raise ModelError(f"{model.source}: {where} at sample {k}: {why}")
+
+
 def generalised_friction(model, q, friction_wrench) -> np.ndarray:
     """Generalised friction force Q_f (N, nq) [N, N·m per unit of q] of the joints' friction.
 
@@ -346,18 +403,22 @@ def forward_dynamics(
     Jcom = _com_jacobian(
         model, BodyMotion(*(getattr(bm, f)[N:] for f in ("R", "r", "v", "a", "w", "wd"))), N, n
     )
-    res = solve_forward(
-        model,
-        bias,
-        Jcom,
-        tau,
-        wrench_ext=wrench_ext,
-        friction=friction,
-        laws=laws,
-        options=options,
-        t=t,
-        s_init=s_init,
-    )
+    try:
+        res = solve_forward(
+            model,
+            bias,
+            Jcom,
+            tau,
+            wrench_ext=wrench_ext,
+            friction=friction,
+            laws=laws,
+            options=options,
+            t=t,
+            s_init=s_init,
+        )
+    except SingularityError:  # say why when it is the model's mass, not the pose
+        _raise_if_massless(model, q, "forward dynamics")
+        raise
     return dataclasses.replace(
         res, coordinates=tuple(mech.coordinates), coordinate_units=tuple(mech.coordinate_units)
     )

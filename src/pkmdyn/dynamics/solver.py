@@ -23,6 +23,7 @@ from ..solver.reactions import _check_wrench
 from .reference import (
     _check_tau_rows,
     _com_jacobian,
+    _raise_if_massless,
     _stack_unit_velocities,
     forward_dynamics,
     inverse_dynamics,
@@ -718,6 +719,7 @@ class Solver:
                 f"{opt.max_iter} iterations (tolerance {opt.atol_qdd:g} + {opt.rtol:g} "
                 "relative); friction coefficients too large?"
             )
+        _raise_if_massless(self.model, q, "forward dynamics")
         raise SingularityError(f"forward dynamics: reaction system singular at sample {k}")
 
     def _raise(self, info, where, q, qd, qdd, we):

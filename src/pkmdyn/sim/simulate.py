@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from .._checks import real_array, real_number
-from ..errors import InputError
+from ..dynamics import singular_mass_matrix
+from ..errors import InputError, ModelError
 from ..trajectory import Trajectory
 from .controllers import Controller
 from .integrators import INTEGRATORS
@@ -138,6 +139,14 @@ def simulate(
     wrench_ext, dt_plant, friction_rtol = check_arguments(
         plant, controllers, traj, wrench_ext, dt_plant, method, friction_rtol, progress
     )
+    # a plant without mass on some direction cannot be accelerated: say so at the start
+    # (names the bodies), not "reaction system singular" inside the loop
+    found = singular_mass_matrix(plant.model, traj.q[:1]) if traj.size else None
+    if found is not None:
+        raise ModelError(
+            f"{plant.model.source}: the plant cannot be simulated from t = {traj.t[0]:.6g} s: "
+            f"{found[1]}"
+        )
     return BACKENDS[backend]()(
         plant,
         controllers,

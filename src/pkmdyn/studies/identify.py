@@ -486,6 +486,11 @@ def identify(
     if bad.any():
         k = int(np.argmax(bad))
         raise InputError(f"tau_measured: sample {k} is not finite ({tau_m[k].tolist()})")
+    if not tau_m.any():
+        raise InputError(
+            f"tau_measured is zero at all {N} samples: no measured force, nothing to identify "
+            "(a file of zeros, or the wrong columns?)"
+        )
     t = getattr(traj, "t", None)
     we = _check_wrench(wrench_ext, N)
 
