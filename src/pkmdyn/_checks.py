@@ -19,6 +19,7 @@ from .errors import InputError
 
 __all__ = ["flag", "real_array", "real_number"]
 
+_F64 = np.dtype(np.float64)
 #: what an array of another dtype kind holds, for the message
 _KINDS = {
     "b": "booleans",
@@ -52,6 +53,8 @@ def real_array(x, name: str, expected: str = "") -> np.ndarray:
         (even with a zero imaginary part: their meaning is not a real array), strings or
         objects. The message names ``name``.
     """
+    if type(x) is np.ndarray and x.dtype == _F64 and x.flags.c_contiguous:
+        return x  # the common case, first (a servo loop calls this per pose)
     want = f" {expected}" if expected else ""
     if x is None or isinstance(x, str | bytes):
         raise InputError(f"{name} must be an array of real numbers{want}, got {type(x).__name__}")

@@ -114,9 +114,10 @@ def inverse_dynamics(
     Parameters
     ----------
     model : Model
-    q, qd, qdd : ndarray (N, nq)
+    q, qd, qdd : array_like (N, nq)
         Generalised coordinates and derivatives (units of the mechanism's coordinates, e.g.
-        [rad, rad, m] for the 3-UPS/UP; per s; per s²).
+        [rad, rad, m] for the 3-UPS/UP; per s; per s²); real numbers of any precision or
+        layout (converted to float64), a (nq,) row is one sample.
     wrench_ext : ndarray (N, 6) or (6,), optional
         External wrench on the load body at its origin, base frame [N, N·m].
     friction : bool
@@ -232,7 +233,9 @@ class JointSpace:
 def joint_space(model, q, qd, *, wrench_ext=None, t=None) -> JointSpace:
     """M(q), h(q, qd), g(q), Q_ext and J = dl/dq from the model's bodies, N samples.
 
-    ``t`` (N,) [s] are the sample times, for force elements read from a file.
+    ``q``, ``qd`` (N, nq) (a (nq,) row is one sample) are checked as by
+    :func:`inverse_dynamics`; ``t`` (N,) [s] are the sample times, for force elements read
+    from a file.
     """
     mech = mechanism_for(model)
     q, qd = _states(mech, {"q": q, "qd": qd})
@@ -364,8 +367,8 @@ def forward_dynamics(
     Parameters
     ----------
     model : Model
-    q, qd : ndarray (N, nq)
-        State (units of the mechanism's coordinates, per s).
+    q, qd : array_like (N, nq)
+        State (units of the mechanism's coordinates, per s); a (nq,) row is one sample.
     tau : ndarray (N, na) or (na,)
         Actuator forces [N].
     wrench_ext : ndarray (N, 6) or (6,), optional

@@ -418,14 +418,14 @@ class Solver:
             raise InputError(f"outputs must be one of {OUTPUTS}, got {outputs!r}")
         want_W = outputs == "all"
         friction = flag(friction, "friction")
-        q = real_array(q, "q", f"({self.nq},) or (N, {self.nq})")
+        q = real_array(q, "q")
         if q.ndim == 1:
             return self._single_pose(q, qd, qdd, wrench_ext, friction, want_W)
         return self._batch_poses(q, qd, qdd, wrench_ext, friction, want_W)
 
     # ------------------------------------------------------------------------------------
     def _check_pose(self, name, x):
-        a = real_array(x, name, f"({self.nq},)")
+        a = real_array(x, name)
         if a.shape != (self.nq,):
             like = "" if name == "q" else " (q is one pose)"
             raise InputError(
@@ -439,7 +439,7 @@ class Solver:
         qd = self._check_pose("qd", qd)
         qdd = self._check_pose("qdd", qdd)
         has_ext = wrench_ext is not None
-        we = self._zero6 if not has_ext else real_array(wrench_ext, "wrench_ext", "(6,)")
+        we = self._zero6 if not has_ext else real_array(wrench_ext, "wrench_ext")
         if we.shape != (6,):
             raise InputError(f"wrench_ext must have shape (6,) for one pose, got {we.shape}")
         if self.backend == "numpy":
@@ -551,7 +551,7 @@ class Solver:
         InputError, SingularityError, ConvergenceError
         """
         friction = flag(friction, "friction")
-        q = real_array(q, "q", f"({self.nq},) or (N, {self.nq})")
+        q = real_array(q, "q")
         if self.backend == "numpy":
             return self._forward_numpy(q, qd, tau, wrench_ext, friction)
         self._fd_setup()
@@ -649,7 +649,7 @@ class Solver:
 
     def _check_we(self, wrench_ext):
         """External wrench (6,) of one pose, finite [N, N·m]."""
-        we = real_array(wrench_ext, "wrench_ext", "(6,)")
+        we = real_array(wrench_ext, "wrench_ext")
         if we.shape != (6,):
             raise InputError(f"wrench_ext must have shape (6,) for one pose, got {we.shape}")
         if not np.isfinite(we).all():
