@@ -6,6 +6,12 @@ kernels imports :data:`njit` and :data:`prange` from here instead of from numba:
 in a folder named after a hash of all pkmdyn sources that contain kernels (and the numba
 version), so any edit gives a fresh cache and a stale one can never be loaded. The folder is
 ``$PKMDYN_NUMBA_CACHE`` if set, else ``$XDG_CACHE_HOME/pkmdyn`` (default ``~/.cache/pkmdyn``).
+
+:func:`njit` is numba's with ``error_model="numpy"`` by default: a division by zero gives inf or
+NaN (which the kernels' status checks report as a singular pose) instead of raising
+ZeroDivisionError, because an exception raised inside a ``prange`` loop is not propagated
+reliably (numba skips the rest of that block and may return a SystemError, so a batch could
+return unwritten rows).
 """
 
 from __future__ import annotations
@@ -15,11 +21,17 @@ import os
 from pathlib import Path
 
 import numba
-from numba import get_num_threads, njit, prange
+from numba import get_num_threads, prange
 
 __all__ = ["CACHE_DIR", "get_num_threads", "njit", "prange"]
 
 _ROOT = Path(__file__).resolve().parent
+
+
+def njit(*args, **kwargs):
+    """numba.njit with ``error_model="numpy"`` unless given (see the module docstring)."""
+    kwargs.setdefault("error_model", "numpy")
+    return numba.njit(*args, **kwargs)
 
 
 def _cache_dir() -> Path:

@@ -625,6 +625,10 @@ def positions(geo, idx, q, ks):
     x, balls, LU, piv, R, r, S = _views(ix, ks)
     qp = _q_prev(ix, ks)
     nr = ix[NR]
+    for i in range(ix[NQ]):
+        if not math.isfinite(q[i]):  # never a pose, and never a poisoned warm start
+            ks[0] = 0.0
+            return 1, 0
     cold = ks[0] == 0.0
     F = np.empty(nv)
     dx = np.empty(nv)
@@ -657,7 +661,9 @@ def positions(geo, idx, q, ks):
         _system(g, ix, x, R, r, S, q, 0, F, LU)
         err = 0.0
         for i in range(nv):
-            err = max(err, abs(F[i]))
+            fi = abs(F[i])
+            if fi > err or fi != fi:  # a NaN residual sticks (max() would drop it)
+                err = fi
         sign, small = _lu(LU, piv, nv)
         if not (small > 1e-14):
             ks[0] = 0.0
