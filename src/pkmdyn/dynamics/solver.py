@@ -25,7 +25,7 @@ from .reference import (
     inverse_dynamics,
 )
 
-__all__ = ["BACKENDS", "Solver"]
+__all__ = ["BACKENDS", "Solver", "Workspace"]
 
 BACKENDS = ("numpy", "numba")
 OUTPUTS = ("tau", "all")
@@ -121,6 +121,8 @@ if HAVE_NUMBA:
                     Rm, r, v, a, w, wd, wext[i if ext_all else 0], has_ext, friction, wk,
                     tau_out[i], W_out[i if want_W else 0], want_W, info[i],
                 )  # fmt: skip
+                if info[i, 1] != 0:  # never warm-start from a failed pose
+                    ks[0] = 0.0
 
     @njit(cache=True)
     def _single_composed(
@@ -217,6 +219,8 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
                     mot,
                     Jcom, wk, qdd_out[i], info[i],
                 )  # fmt: skip
+                if info[i, 1] != 0:
+                    mot[nb * 48 + 2 * n] = 0.0  # never warm-start from a failed pose
 
     # ---- single-pose entry points on the packed model (lower.pack): a dozen arguments
     # instead of ~40, so that a servo-loop call is not dominated by numba's dispatch
@@ -244,6 +248,8 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
             for i in range(tau_out.shape[0]):
                 if not np.isfinite(tau_out[i]):
                     info[1] = 1
+        if info[1] != 0:  # a failed pose (e.g. a singular reaction system) is no warm start:
+            mot[nb * 24] = 0.0  # the next call starts from the reference configuration
 
     @njit(cache=True)
     def _fd_single_packed(fb, ib, kind, q, qd, tau, wext, flags, s, work, qdd_out, info):
@@ -275,8 +281,40 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
             for i in range(qdd_out.shape[0]):
                 if not np.isfinite(qdd_out[i]):
                     info[1] = 1
+        if info[1] != 0:
+            mot[nb * 48 + 2 * n] = 0.0  # never warm-start from a failed pose
+
+    # ---- the prepared calls (Solver.inverse_into / forward_into): the packed entry points
+    # behind a length check that costs nanoseconds and keeps a wrong-length array from being
+    # read past its end; their dispatchers are closed to new types after the first call
+    # (Workspace), so a call never compiles in a servo loop
+
+    @njit(cache=True)
+    def _inv_prepared(fb, ib, kind, nq, q, qd, qdd, wext, flags, work, tau_out, W_out, info):
+        """:func:`_inv_single_packed` if q, qd, qdd have nq entries and wext 6, else status
+        :data:`STATUS_SHAPE`."""
+        if q.shape[0] != nq or qd.shape[0] != nq or qdd.shape[0] != nq or wext.shape[0] != 6:
+            info[1] = STATUS_SHAPE
+            return
+        _inv_single_packed(fb, ib, kind, q, qd, qdd, wext, flags, work, tau_out, W_out, info)
+
+    @njit(cache=True)
+    def _fd_prepared(fb, ib, kind, nq, q, qd, tau, wext, flags, s, work, qdd_out, info):
+        """:func:`_fd_single_packed` if q, qd have nq entries, tau na and wext 6, else status
+        :data:`STATUS_SHAPE`."""
+        if (
+            q.shape[0] != nq or qd.shape[0] != nq or tau.shape[0] != ib[5]
+            or wext.shape[0] != 6
+        ):  # fmt: skip
+            info[1] = STATUS_SHAPE
+            return
+        _fd_single_packed(fb, ib, kind, q, qd, tau, wext, flags, s, work, qdd_out, info)
+
 else:  # pragma: no cover
     KINEMATICS = {}
+
+#: info[1] of a prepared call whose input arrays have the wrong length
+STATUS_SHAPE = 9
 
 
 class Solver:
@@ -731,6 +769,162 @@ class Solver:
             )
         raise SingularityError(f"reaction system singular at sample {k}")
 
+    # ------------------------------------------------------------------------------------
+    # the prepared calls (a servo loop's: no allocation, no validation per call)
+    def workspace(self, *, friction: bool = True, outputs: str = "all") -> Workspace:
+        """A workspace for :meth:`inverse_into` and :meth:`forward_into`, made once.
+
+        Like MuJoCo's ``MjData``: the packed model, every buffer and the result arrays are
+        allocated here, the options checked here, and the compiled entry points loaded (from
+        the disk cache, or compiled once), so that the calls do not allocate, validate or
+        compile. The workspace keeps its own warm start (the loop-closure configuration of
+        the generic kinematics), separate from the checked calls' and from other workspaces';
+        use one workspace per loop.
+
+        Parameters
+        ----------
+        friction : bool
+            Iterate the load-dependent friction in both calls (False: frictionless).
+        outputs : {"tau", "all"}
+            :meth:`inverse_into` fills ``ws.wrench`` too with ``"all"``.
+
+        Returns
+        -------
+        Workspace
+
+        Raises
+        ------
+        InputError
+            An unknown ``outputs``.
+        """
+        if outputs not in OUTPUTS:
+            raise InputError(f"outputs must be one of {OUTPUTS}, got {outputs!r}")
+        return Workspace(self, bool(friction), outputs == "all")
+
+    def inverse_into(self, ws, q, qd, qdd, wrench_ext=None) -> None:
+        """:meth:`inverse` for one pose into ``ws.tau`` [N] (and ``ws.wrench`` [N, N·m]).
+
+        The prepared call of a servo loop: no allocation and no input validation. It does not
+        check finiteness or dtypes, and arrays are not converted: pass float64 C-contiguous
+        arrays (a length other than nq or 6, the one thing checked, in compiled code, raises
+        InputError; anything else is converted on each call, which allocates). The results
+        are bit-identical to ``inverse(q, qd, qdd, wrench_ext, friction=ws.friction,
+        outputs=ws.outputs)`` after the same sequence of calls, and a failing pose raises the
+        same errors. ``ws.tau`` and ``ws.wrench`` are overwritten by the next call: copy what
+        you keep. With the numpy backend, or a mechanism without compiled kinematics, the call
+        runs the checked :meth:`inverse` and copies (same results, no speed gain).
+
+        Parameters
+        ----------
+        ws : Workspace
+            From :meth:`workspace` of this Solver.
+        q, qd, qdd : ndarray (nq,) float64
+            State in the mechanism's units (e.g. [rad, rad, m]) and its first and second time
+            derivatives (per s, per s²).
+        wrench_ext : ndarray (6,) float64, optional
+            External wrench on the model's load body at its origin, base frame [N, N·m].
+
+        Raises
+        ------
+        InputError, SingularityError, ConvergenceError
+            As :meth:`inverse` (only when the pose fails).
+        """
+        if ws._solver is not self:
+            raise InputError("ws: a Workspace of another Solver (make it with this .workspace())")
+        if not ws._fast:
+            res = self.inverse(q, qd, qdd, wrench_ext, friction=ws.friction, outputs=ws.outputs)
+            if ws._want_W:
+                ws.tau[:] = res[0]
+                ws.wrench[:] = res[1]
+            else:
+                ws.tau[:] = res
+            return
+        info = ws.info
+        if wrench_ext is None:
+            we, flags = ws._zero6, ws._flags
+        else:
+            we, flags = wrench_ext, ws._flags | 1
+        try:
+            _inv_prepared(
+                ws._fb, ws._ib, ws._kind, ws._nq, q, qd, qdd, we, flags, ws._work, ws.tau,
+                ws.wrench, info,
+            )  # fmt: skip
+        except TypeError:  # not float64 C-contiguous arrays: converted (allocates)
+            n = self.nq
+            q, qd, qdd, we = _as_float_arrays(
+                ("q", q, n), ("qd", qd, n), ("qdd", qdd, n), ("wrench_ext", we, 6)
+            )
+            self.inverse_into(ws, q, qd, qdd, None if wrench_ext is None else we)
+            return
+        if info[1] != 0:
+            self._prepared_fail(ws, "inverse", (q, qd, qdd), we)
+
+    def forward_into(self, ws, q, qd, tau, wrench_ext=None) -> None:
+        """:meth:`forward` for one pose into ``ws.qdd`` [units of q per s²].
+
+        The prepared call of a servo loop (a simulator's plant step), on the same terms as
+        :meth:`inverse_into`: no allocation, no validation (float64 C-contiguous arrays; a
+        wrong length raises InputError), results bit-identical to ``forward(q, qd, tau,
+        wrench_ext, friction=ws.friction)`` after the same sequence of calls, the same errors.
+        The friction scalars start from zero on every call, as in :meth:`forward`.
+
+        Parameters
+        ----------
+        ws : Workspace
+            From :meth:`workspace` of this Solver.
+        q, qd : ndarray (nq,) float64
+            State in the mechanism's units and its rate (per s).
+        tau : ndarray (na,) float64
+            Actuator forces [N] (or torques [N·m] of rotary actuators).
+        wrench_ext : ndarray (6,) float64, optional
+            External wrench on the model's load body at its origin, base frame [N, N·m].
+
+        Raises
+        ------
+        InputError, SingularityError, ConvergenceError
+            As :meth:`forward` (only when the pose fails).
+        """
+        if ws._solver is not self:
+            raise InputError("ws: a Workspace of another Solver (make it with this .workspace())")
+        if not ws._fast:
+            ws.qdd[:] = self.forward(q, qd, tau, wrench_ext, friction=ws.friction)
+            return
+        info = ws.fd_info
+        if wrench_ext is None:
+            we, flags = ws._zero6, ws._fd_flags
+        else:
+            we, flags = wrench_ext, ws._fd_flags | 1
+        try:
+            _fd_prepared(
+                ws._fd_fb, ws._fd_ib, ws._kind, ws._nq, q, qd, tau, we, flags, ws._s,
+                ws._fd_work, ws.qdd, info,
+            )  # fmt: skip
+        except TypeError:
+            n = self.nq
+            q, qd, tau, we = _as_float_arrays(
+                ("q", q, n), ("qd", qd, n), ("tau", tau, self.na), ("wrench_ext", we, 6)
+            )
+            self.forward_into(ws, q, qd, tau, None if wrench_ext is None else we)
+            return
+        if info[1] != 0:
+            self._prepared_fail(ws, "forward", (q, qd, tau), we)
+
+    def _prepared_fail(self, ws, which, x, we):
+        """The checked call's error for a prepared call that failed (info[1] != 0)."""
+        info = ws.info if which == "inverse" else ws.fd_info
+        if info[1] == STATUS_SHAPE:
+            last = ("qdd", self.nq) if which == "inverse" else ("tau", self.na)
+            _as_float_arrays(
+                ("q", x[0], self.nq),
+                ("qd", x[1], self.nq),
+                (*last[:1], x[2], last[1]),
+                ("wrench_ext", we, 6),
+            )  # raises the shape error
+        a = [np.asarray(v, dtype=np.float64)[None] for v in (*x, we)]
+        if which == "inverse":
+            self._raise(info[None], np.array([0]), *a)
+        self._raise_fd(info[None], np.array([0]), a[0], a[1], a[3])
+
 
 def _raise_kinematics(status, where: str) -> None:
     """The error of a compiled-kinematics status (info[:, 1] >= KIN_STATUS), else nothing."""
@@ -741,3 +935,95 @@ def _raise_kinematics(status, where: str) -> None:
     code = int(status) - 10
     cls = SingularityError if code == 2 else ConvergenceError
     raise cls(f"{where}: loop-closure kinematics: {STATUS.get(code, f'status {code}')}")
+
+
+class Workspace:
+    """The packed model and preallocated buffers of one :class:`Solver` for its prepared calls
+    (:meth:`Solver.inverse_into`, :meth:`Solver.forward_into`); made by
+    :meth:`Solver.workspace`, which checks once what can be checked.
+
+    Attributes
+    ----------
+    tau : ndarray (na,)
+        Actuator forces of the last :meth:`~Solver.inverse_into` [N] (torques [N·m] for rotary
+        actuators).
+    wrench : ndarray (nj, 6)
+        With ``outputs="all"``: every joint's whole wrench of the last call, parent on child at
+        the joint centre, base frame [N, N·m] (friction included); zeros otherwise.
+    qdd : ndarray (nq,)
+        Generalised accelerations of the last :meth:`~Solver.forward_into` [units of q per s²].
+    info : ndarray (3,) int
+        Inverse call: friction iterations, status (0 ok), iterations to the engineering
+        tolerance.
+    fd_info : ndarray (2,) int
+        Forward call: friction iterations, status (0 ok).
+    friction : bool
+    outputs : {"tau", "all"}
+    compiled : bool
+        True when the calls run the compiled entry points (numba backend, compiled
+        kinematics); False: they run the checked calls and copy.
+    """
+
+    def __init__(self, solver: Solver, friction: bool, want_W: bool) -> None:
+        self._solver = solver
+        self.friction = friction
+        self.outputs = "all" if want_W else "tau"
+        self._want_W = want_W
+        nq, na, nj = solver.nq, solver.na, solver.nj
+        self.tau = np.zeros(na)
+        self.wrench = np.zeros((nj, 6))
+        self.qdd = np.zeros(nq)
+        self.info = np.zeros(3, dtype=np.int64)
+        self.fd_info = np.zeros(2, dtype=np.int64)
+        self._fast = solver.backend == "numba" and solver._packed is not None
+        self.compiled = self._fast
+        if not self._fast:
+            return
+        solver._fd_setup()
+        self._nq = int(nq)
+        self._kind = solver._kin[0]
+        self._fb, self._ib = solver._packed
+        self._fd_fb, self._fd_ib = solver._fd_packed
+        self._work = np.zeros_like(solver._work)
+        self._fd_work = np.zeros_like(solver._fd_work)
+        self._s = np.zeros_like(solver._fd_s)
+        self._zero6 = np.zeros(6)
+        self._flags = (2 if friction else 0) | (4 if want_W else 0)
+        self._fd_flags = (2 if friction else 0) | 8
+        _load_prepared(self)
+
+
+def _load_prepared(ws: Workspace) -> None:
+    """Load (or compile) the prepared entry points for float64 arrays on a throw-away copy of
+    the buffers (the warm start stays untouched), then close them to other argument types so
+    that a call with other types raises TypeError (converted by the caller) instead of
+    compiling in a loop."""
+    if _inv_prepared.signatures and _fd_prepared.signatures:
+        return
+    z = np.zeros(ws._nq)
+    info = np.zeros(3, dtype=np.int64)
+    _inv_prepared(
+        ws._fb, ws._ib, ws._kind, ws._nq, z[:0], z, z, ws._zero6, ws._flags,
+        ws._work.copy(), ws.tau.copy(), ws.wrench.copy(), info,
+    )  # fmt: skip
+    _fd_prepared(
+        ws._fd_fb, ws._fd_ib, ws._kind, ws._nq, z[:0], z, np.zeros_like(ws.tau), ws._zero6,
+        ws._fd_flags, ws._s.copy(), ws._fd_work.copy(), ws.qdd.copy(), info[:2].copy(),
+    )  # fmt: skip
+    _inv_prepared.disable_compile()
+    _fd_prepared.disable_compile()
+
+
+def _as_float_arrays(*named):
+    """C-contiguous float64 copies of (name, array_like, length) triples (the prepared calls'
+    slow path); InputError for anything that is not a 1-D array of that many numbers."""
+    out = []
+    for name, x, n in named:
+        try:
+            a = np.array(x, dtype=np.float64, order="C")
+        except (TypeError, ValueError) as e:
+            raise InputError(f"{name}: not an array of numbers ({e})") from None
+        if a.shape != (n,):
+            raise InputError(f"{name} must have shape ({n},) for one pose, got {a.shape}")
+        out.append(a)
+    return out
