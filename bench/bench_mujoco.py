@@ -7,6 +7,10 @@ and computes no loop reactions, so pkmdyn does more work. Measured, best of a fe
 * ``mj_inverse_us``, ``mj_forward_us``: one call on the exported model at its keyframe.
 * ``inverse_us``, ``forward_us``: pkmdyn's compiled backend, one pose, friction converged, every
   reaction (``Solver(model, "numba").inverse(..., outputs="all")``, ``.forward``).
+* ``prepared_inverse_us``, ``prepared_forward_us``: the same through the prepared calls
+  (``ws = s.workspace()`` once, then ``s.inverse_into(ws, ...)``, ``s.forward_into(ws, ...)``:
+  no validation, no allocation), and their ratios ``ratio_prepared_inverse``,
+  ``ratio_prepared_forward`` to mj_inverse, mj_forward.
 * ``batch_samples_per_s`` (friction converged, tau only) and ``batch_per_mj_inverse`` = samples
   per mj_inverse call time.
 * ``newton_steps``: Newton steps per pose of the generic loop closure along the default path,
@@ -71,7 +75,8 @@ def main(quick: bool = False) -> None:
     data = json.loads(OUT.read_text()) if OUT.exists() else {}
     head = (
         f"{'preset':8} {'mj_inverse':>10} {'inverse':>9} {'ratio':>6} {'mj_forward':>10} "
-        f"{'forward':>9} {'ratio':>6} {'batch/s':>9} {'per mj_inv':>10} {'newton':>7}"
+        f"{'forward':>9} {'ratio':>6} {'prep inv':>8} {'ratio':>6} {'prep fwd':>8} {'ratio':>6} "
+        f"{'batch/s':>9} {'per mj_inv':>10} {'newton':>7}"
     )
     print("one pose [µs], pkmdyn friction-converged with every reaction; MuJoCo frictionless")
     print(head)
@@ -98,6 +103,15 @@ def main(quick: bool = False) -> None:
             lambda s=s, q=q, qd=qd, qdd=qdd, we=we: s.inverse(q, qd, qdd, we, outputs="all"), n
         )
         fwd = per_call_us(lambda s=s, q=q, qd=qd, tau=tau, we=we: s.forward(q, qd, tau, we), n)
+        ws = s.workspace(outputs="all")
+        q, qd, qdd = (np.ascontiguousarray(x, dtype=float) for x in (q, qd, qdd))
+        we = None if we is None else np.ascontiguousarray(we, dtype=float)
+        pinv = per_call_us(
+            lambda s=s, ws=ws, q=q, qd=qd, qdd=qdd, we=we: s.inverse_into(ws, q, qd, qdd, we), n
+        )
+        pfwd = per_call_us(
+            lambda s=s, ws=ws, q=q, qd=qd, tau=tau, we=we: s.forward_into(ws, q, qd, tau, we), n
+        )
         s.inverse(tr.q, tr.qd, tr.qdd, we)
         t0 = time.perf_counter()
         reps = 1 if quick else 3
@@ -115,6 +129,10 @@ def main(quick: bool = False) -> None:
             "forward_us": fwd,
             "ratio_inverse": inv / mj_inv,
             "ratio_forward": fwd / mj_fwd,
+            "prepared_inverse_us": pinv,
+            "prepared_forward_us": pfwd,
+            "ratio_prepared_inverse": pinv / mj_inv,
+            "ratio_prepared_forward": pfwd / mj_fwd,
             "batch_samples_per_s": sps,
             "batch_per_mj_inverse": sps * mj_inv * 1e-6,
             "newton_steps": steps,
@@ -124,7 +142,8 @@ def main(quick: bool = False) -> None:
         ns = "-" if steps is None else f"{steps['median']:.0f}/{steps['max']}"
         print(
             f"{name:8} {mj_inv:10.2f} {inv:9.1f} {inv / mj_inv:6.1f} {mj_fwd:10.2f} {fwd:9.1f} "
-            f"{fwd / mj_fwd:6.1f} {sps:9.0f} {sps * mj_inv * 1e-6:10.2f} {ns:>7}"
+            f"{fwd / mj_fwd:6.1f} {pinv:8.1f} {pinv / mj_inv:6.1f} {pfwd:8.1f} "
+            f"{pfwd / mj_fwd:6.1f} {sps:9.0f} {sps * mj_inv * 1e-6:10.2f} {ns:>7}"
         )
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(data, indent=2) + "\n")
