@@ -42,10 +42,26 @@ def _vget(x, b, nb, i):
 
 
 @njit(cache=True)
+def _coef_csr(coef, nj, nl, csr):
+    """The nonzero cut coefficients of each joint into ``csr`` (float, nj + 1 + 2 nj nl): row
+    offsets csr[j]..csr[j + 1], then (m, coef[j, m]) pairs in increasing m."""
+    p = nj + 1
+    for j in range(nj):
+        csr[j] = p
+        for m in range(nl):
+            cjm = coef[j, m]
+            if cjm != 0.0:
+                csr[p] = m
+                csr[p + 1] = cjm
+                p += 2
+    csr[nj] = p
+
+
+@njit(cache=True)
 def _friction_part(
     dims, joint_i, coef, kappa, free_i, fric_i, cut_i,
     centre, s_dir, twist, C_O, E, Ainv, s, rows,
-    fj, g, e, lam_s, tau_s, X,
+    fj, g, e, lam_s, tau_s, X, csr,
 ):  # fmt: skip
     """Linear part of the wrenches at O, X (nj, rows), and tau_s (na,) for friction scalars s."""
     nj, nl, nf, nfree = dims[1], dims[2], dims[3], dims[4]
@@ -108,21 +124,24 @@ def _friction_part(
     for j in range(nj):
         for i in range(rows):
             acc = g[j, i]
-            for m in range(nl):
-                cjm = coef[j, m]
-                if cjm != 0.0:
-                    acc += cjm * C_O[i, m] * lam_s[m]
+            for p in range(int(csr[j]), int(csr[j + 1]), 2):
+                m = int(csr[p])
+                acc += csr[p + 1] * C_O[i, m] * lam_s[m]
             X[j, i] = acc
 
 
 @njit(cache=True)
 def _friction_map(
     dims, joint_i, coef, kappa, free_i, fric_i, centre, s_dir, twist, C_O, E, Ainv,
-    T, G, e, lam,
+    T, G, e, lam, csr,
 ):  # fmt: skip
     """The explicit affine map of the friction scalars: actuator forces tau_s = T s (T (na, nf))
     and joint forces X = G s (G (nj, 3, nf)) [N per unit scalar], one column per scalar from its
-    unit wrench (only its joint and, for a cut joint, the tree joints above it are touched)."""
+    unit wrench (only its joint and, for a cut joint, the tree joints above it are touched).
+
+    Sparse: the nonzero cut coefficients of each joint come from ``csr`` (:func:`_coef_csr`),
+    and each scalar's multipliers are accumulated from its few nonzero free-direction terms
+    only; the same operations in the same order as the dense loops, so the same floats."""
     nj, nl, nf, nfree = dims[1], dims[2], dims[3], dims[4]
     for f in range(nf):
         jf = fric_i[f, 0]
@@ -134,8 +153,11 @@ def _friction_map(
             u0, u1, u2 = d0, d1, d2
             u3, u4, u5 = c1 * d2 - c2 * d1, c2 * d0 - c0 * d2, c0 * d1 - c1 * d0
         jf_cut = joint_i[jf, 2] == 0
+        for m in range(nl):
+            lam[m] = 0.0
         # e = twist . (g - fj): g - fj is -u on a tree joint's own row, -kappa u on the tree
-        # joints above a cut joint
+        # joints above a cut joint; lam = -A^-1 e_free, accumulated column by column of A^-1
+        r = 0
         for k in range(nfree):
             j = free_i[k, 0]
             ck = 0.0
@@ -145,22 +167,18 @@ def _friction_map(
             elif jf_cut and joint_i[j, 2] != 0:
                 ck = -kappa[j, jf]
             if ck == 0.0:
-                e[k] = 0.0
+                ek = 0.0
             else:
-                e[k] = ck * (
+                ek = ck * (
                     twist[k, 0] * u0 + twist[k, 1] * u1 + twist[k, 2] * u2
                     + twist[k, 3] * u3 + twist[k, 4] * u4 + twist[k, 5] * u5
                 )  # fmt: skip
-        for m in range(nl):
-            acc = 0.0
-            r = 0
-            for k in range(nfree):
-                if free_i[k, 3] < 0:
-                    ek = e[k]
-                    if ek != 0.0:
-                        acc += Ainv[m, r] * ek
-                    r += 1
-            lam[m] = -acc
+            e[k] = ek
+            if free_i[k, 3] < 0:
+                if ek != 0.0:
+                    for m in range(nl):
+                        lam[m] -= Ainv[m, r] * ek
+                r += 1
         for k in range(nfree):
             a = free_i[k, 3]
             if a >= 0:
@@ -176,13 +194,12 @@ def _friction_map(
                 x0, x1, x2 = -kc * u0, -kc * u1, -kc * u2
             else:
                 x0, x1, x2 = 0.0, 0.0, 0.0
-            for m in range(nl):
-                cjm = coef[j, m]
-                if cjm != 0.0:
-                    lm = cjm * lam[m]
-                    x0 += C_O[0, m] * lm
-                    x1 += C_O[1, m] * lm
-                    x2 += C_O[2, m] * lm
+            for q in range(int(csr[j]), int(csr[j + 1]), 2):
+                m = int(csr[q])
+                lm = csr[q + 1] * lam[m]
+                x0 += C_O[0, m] * lm
+                x1 += C_O[1, m] * lm
+                x2 += C_O[2, m] * lm
             G[j, 0, f] = x0
             G[j, 1, f] = x1
             G[j, 2, f] = x2
@@ -322,6 +339,9 @@ def solve_sample(
     o += nj * 6
     T = wk[o : o + na * nf].reshape(na, nf)
     o += na * nf
+    csr = wk[o : o + nj + 1 + 2 * nj * nl]
+    o += nj + 1 + 2 * nj * nl
+    _coef_csr(coef, nj, nl, csr)
     info[0] = 1
     info[1] = STATUS_OK
     info[2] = 1
@@ -583,10 +603,9 @@ def solve_sample(
     for j in range(nj):
         for i in range(6):
             acc = Wc[j, i]
-            for m_ in range(nl):
-                cm = coef[j, m_]
-                if cm != 0.0:
-                    acc += cm * C_O[i, m_] * lam0[m_]
+            for p_ in range(int(csr[j]), int(csr[j + 1]), 2):
+                m_ = int(csr[p_])
+                acc += csr[p_ + 1] * C_O[i, m_] * lam0[m_]
             W0[j, i] = acc
     # W0 to the joint centres
     for j in range(nj):
@@ -608,7 +627,7 @@ def solve_sample(
         # tau_s = T s, joint forces W0 + G s: the friction iteration costs nf (na + 3 nj)
         _friction_map(
             dims, joint_i, coef, kappa, free_i, fric_i, centre, s_dir, twist, C_O, E, Ainv,
-            T, G, e, lam_s,
+            T, G, e, lam_s, csr,
         )  # fmt: skip
         done = False
         done_eng = eng_tol <= 0.0
@@ -707,7 +726,7 @@ def solve_sample(
         if want_W:
             _friction_part(
                 dims, joint_i, coef, kappa, free_i, fric_i, cut_i, centre, s_dir, twist,
-                C_O, E, Ainv, s, 6, fj, g, e, lam_s, tau_s, X,
+                C_O, E, Ainv, s, 6, fj, g, e, lam_s, tau_s, X, csr,
             )  # fmt: skip
         # the forces of the last iterate (the same whichever outputs are asked for)
         for i in range(na):

@@ -154,6 +154,7 @@ def workspace_size(nb: int, nj: int, nl: int, nf: int, nfree: int, na: int) -> i
         + nf * 2  # Newton rhs, scratch
         + nj * 6  # X (friction part of the wrenches)
         + na * nf  # T (friction scalars -> actuator forces)
+        + (nj + 1 + 2 * nj * nl)  # nonzero cut coefficients per joint (CSR)
         + 16
     )
 
