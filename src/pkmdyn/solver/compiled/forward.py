@@ -541,13 +541,19 @@ def forward_sample(
         for i in range(nq):
             qdd_out[i] = X0[nl + i]
         return
-    for u_ in range(nu):  # Am is sparse: its zeros are skipped (the same sums)
-        for f in range(nf):
+    # Am is sparse: each column's nonzero rows are listed once (in ``piv``, free after the
+    # inversion) and only they are summed, in increasing k (the same sums as the dense loop)
+    for f in range(nf):
+        nz = 0
+        for k in range(nfree):
+            if Am[k, f] != 0.0:
+                piv[nz] = k
+                nz += 1
+        for u_ in range(nu):
             acc = 0.0
-            for k in range(nfree):
-                amk = Am[k, f]
-                if amk != 0.0:
-                    acc += Einv[u_, k] * amk
+            for p_ in range(nz):
+                k = int(piv[p_])
+                acc += Einv[u_, k] * Am[k, f]
             Xs[u_, f] = -acc
     # G = d(joint forces)/ds (loops ordered so that the sparse incidence is tested once)
     for j in range(nj):
