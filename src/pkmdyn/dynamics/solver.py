@@ -9,6 +9,10 @@ parallel over samples. Mechanisms with a compiled kinematics kernel (:data:`KINE
 3-UPS/UP and the 6-UPS) run kinematics and reactions in one compiled loop; the others compute
 the body motion with their numpy kinematics in chunks and feed it to the compiled solve.
 Results agree with the numpy backend to round-off (tests/test_compiled.py).
+
+For a servo loop, :meth:`Solver.workspace` makes a :class:`Workspace` once and
+:meth:`Solver.inverse_into` / :meth:`Solver.forward_into` fill it without validating or
+allocating, bit-identical to the checked calls (tests/test_prepared.py).
 """
 
 from __future__ import annotations
