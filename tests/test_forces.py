@@ -246,3 +246,17 @@ def test_compiled_backend_refuses_force_elements():
 
     with pytest.raises(InputError, match="force elements run on backend='numpy'"):
         Solver(build_model(_crank([SPRING], mass=1.0)), backend="numba")
+
+
+def test_massless_crank_with_a_csv_force_names_the_mass_not_the_times(tmp_path):
+    """The mass check on a failed forward dynamics needs only M(q): a force read from a file
+    (which needs t) must not replace the real reason with an unrelated error. (The compiled
+    backend refuses force elements up front.)"""
+    (tmp_path / "tq.csv").write_text("t,torque_Nm\n0.0,0.0\n1.0,10.0\n")
+    toml = tmp_path / "m.toml"
+    _write_toml(toml, _crank([{"kind": "joint_force", "name": "tq", "joint": "M", "csv": "tq.csv"}]))
+    m = load_model(toml)
+    t = np.array([0.0, 0.5, 1.0])
+    z = np.zeros((3, 1))
+    with pytest.raises(ModelError, match=r"sample 0: the mass matrix M\(q\) is singular"):
+        forward_dynamics(m, z, z, z, friction=False, t=t)

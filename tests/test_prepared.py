@@ -138,8 +138,12 @@ def test_options_conversions_and_misuse():
         s.inverse_into(ws, q, qd, qdd, np.zeros((2, 6)))
     with pytest.raises(InputError, match="q: not an array of numbers"):
         s.inverse_into(ws, ["a", "b", "c"], qd, qdd)
-    with pytest.raises(InputError, match="Workspace of another Solver"):
+    with pytest.raises(InputError, match="Workspace of this Solver"):
         Solver(model, "numba").inverse_into(ws, q, qd, qdd)
+    with pytest.raises(InputError, match=r"ws must be a Workspace of this Solver .*got NoneType"):
+        s.forward_into(None, q, qd, np.zeros(3))
+    with pytest.raises(InputError, match="friction"):
+        s.workspace(friction="no")
     with pytest.raises(InputError, match="outputs must be one of"):
         s.workspace(outputs="wrench")
 
@@ -159,3 +163,27 @@ def test_without_compiled_kinematics_the_checked_call_runs(backend):
     s.forward_into(ws, q, qd, tau)
     _same(ws.qdd, s.forward(q, qd, tau))
     np.testing.assert_allclose(ws.qdd, qdd, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_forward_out_is_checked_and_honoured(backend):
+    """``Solver.forward(..., out=)`` writes qdd into ``out`` on both backends, and refuses a
+    buffer the compiled code could write past (too short, float32, read-only, a batch)."""
+    model = pkmdyn.load_model("lomp")
+    s = Solver(model, backend)
+    _, poses, we = _path("lomp", n=3)
+    q, qd, qdd = poses[1]
+    tau = s.inverse(q, qd, qdd, we)
+    out = np.zeros(3)
+    got = s.forward(q, qd, tau, we, out=out)
+    assert got is out
+    _same(out, s.forward(q, qd, tau, we))
+    ro = np.zeros(3)
+    ro.flags.writeable = False
+    for bad in (np.zeros(2), np.zeros(3, np.float32), ro, [0.0, 0.0, 0.0], np.zeros((3, 1))):
+        with pytest.raises(InputError, match=r"out must be a writeable C-contiguous float64"):
+            s.forward(q, qd, tau, we, out=bad)
+    with pytest.raises(InputError, match="out: for one pose only"):
+        s.forward(np.tile(q, (2, 1)), np.tile(qd, (2, 1)), tau, we, out=out)
+    with pytest.raises(InputError, match="chunk must be an integer"):
+        pkmdyn.inverse_dynamics(model, q, qd, qdd, chunk=True)

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._checks import flag, real_array
-from ..errors import InputError, ModelError, SingularityError
+from ..errors import InputError, ModelError, PkmdynError, SingularityError
 from ..mechanisms import BodyMotion, mechanism_for
 from ..solver import (
     ForwardResult,
@@ -135,7 +135,7 @@ def inverse_dynamics(
     """
     mech = mechanism_for(model)
     q, qd, qdd = _states(mech, {"q": q, "qd": qd, "qdd": qdd})
-    if not (isinstance(chunk, int) and chunk >= 1):
+    if not (isinstance(chunk, int) and not isinstance(chunk, bool) and chunk >= 1):
         raise InputError(f"chunk must be an integer >= 1, got {chunk!r}")
     N = q.shape[0]
     t = _check_times(t, N)
@@ -230,6 +230,16 @@ class JointSpace:
     bias: BodyMotion
 
 
+def _mass_matrix(model, Jcom, R):
+    """Body masses (nb,), base-frame inertias (N, nb, 3, 3) and M (N, nq, nq) from the COM
+    Jacobians (N, nb, 6, nq) and body rotations (N, nb, 3, 3)."""
+    mass = np.array([b.mass for b in model.bodies])
+    I = np.einsum("nbij,bjk,nblk->nbil", R, np.array([b.inertia for b in model.bodies]), R)
+    Jv, Jw = Jcom[:, :, :3], Jcom[:, :, 3:]
+    M = np.einsum("b,nbik,nbil->nkl", mass, Jv, Jv) + np.einsum("nbik,nbij,nbjl->nkl", Jw, I, Jw)
+    return mass, I, M
+
+
 def joint_space(model, q, qd, *, wrench_ext=None, t=None) -> JointSpace:
     """M(q), h(q, qd), g(q), Q_ext and J = dl/dq from the model's bodies, N samples.
 
@@ -244,13 +254,11 @@ def joint_space(model, q, qd, *, wrench_ext=None, t=None) -> JointSpace:
     Jcom, Jorg = body_jacobians(model, q)
     kin0 = mech.inverse(q, qd, np.zeros_like(q))
     bm = kin0.bodies
-    mass = np.array([b.mass for b in model.bodies])
-    I = np.einsum("nbij,bjk,nblk->nbil", bm.R, np.array([b.inertia for b in model.bodies]), bm.R)
+    mass, I, M = _mass_matrix(model, Jcom, bm.R)
     com_local = np.array([b.com for b in model.bodies])
     rho = np.einsum("nbij,bj->nbi", bm.R, com_local)
     a_bias = bm.a + cross(bm.wd, rho) + cross(bm.w, cross(bm.w, rho))
     Jv, Jw = Jcom[:, :, :3], Jcom[:, :, 3:]
-    M = np.einsum("b,nbik,nbil->nkl", mass, Jv, Jv) + np.einsum("nbik,nbij,nbjl->nkl", Jw, I, Jw)
     gyro = np.einsum("nbij,nbj->nbi", I, bm.wd) + cross(bm.w, np.einsum("nbij,nbj->nbi", I, bm.w))
     h = np.einsum("b,nbik,nbi->nk", mass, Jv, a_bias) + np.einsum("nbik,nbi->nk", Jw, gyro)
     g = -np.einsum("b,nbik,i->nk", mass, Jv, np.asarray(model.gravity))
@@ -290,9 +298,13 @@ def singular_mass_matrix(model, q, *, block: int = 4096) -> tuple[int, str] | No
         set, or None when M is positive definite at every sample (smallest eigenvalue above
         ``MASS_RTOL`` times the largest).
     """
-    q = np.atleast_2d(np.asarray(q, float))
+    mech = mechanism_for(model)
+    (q,) = _states(mech, {"q": q})
     for a in range(0, q.shape[0], block):
-        M = joint_space(model, q[a : a + block], np.zeros_like(q[a : a + block])).M
+        qa = q[a : a + block]
+        Jcom, _ = body_jacobians(model, qa)
+        R = mech.inverse(qa, np.zeros_like(qa), np.zeros_like(qa)).bodies.R
+        M = _mass_matrix(model, Jcom, R)[2]
         ev = np.linalg.eigvalsh(M)  # (n, nq), ascending
         bad = ev[:, 0] <= MASS_RTOL * np.maximum(ev[:, -1], 0.0)
         if not bad.any():
@@ -313,12 +325,21 @@ def singular_mass_matrix(model, q, *, block: int = 4096) -> tuple[int, str] | No
     return None
 
 
-def _raise_if_massless(model, q, where: str) -> None:
-    """ModelError naming the sample when M(q) is singular there (else nothing)."""
-    found = singular_mass_matrix(model, q)
+def _raise_if_massless(model, q, where: str, k0: int = 0) -> None:
+    """ModelError naming the sample when M(q) is singular there (else nothing).
+
+    Called while another error is being raised: a failure of this check itself (a pose whose
+    kinematics fail, a non-finite M) is not reported, so that the original error stands.
+    ``k0`` is the sample index of ``q[0]``.
+    """
+    try:
+        with np.errstate(all="ignore"):  # the pose may be the singular one that failed
+            found = singular_mass_matrix(model, q)
+    except (PkmdynError, ArithmeticError, np.linalg.LinAlgError, ValueError):
+        return
     if found is not None:
         k, why = found
-        raise ModelError(f"{model.source}: {where} at sample {k}: {why}")
+        raise ModelError(f"{model.source}: {where} at sample {k0 + k}: {why}")
 
 
 def generalised_friction(model, q, friction_wrench) -> np.ndarray:

@@ -39,6 +39,12 @@ __all__ = ["BACKENDS", "Solver", "Workspace"]
 BACKENDS = ("numpy", "numba")
 OUTPUTS = ("tau", "all")
 
+# _FAILED_POSE: after a pose whose reaction system is singular (info[1] == 1, also set for a
+# non-finite result) the loop-closure warm start is cleared: such a pose is where assembly
+# branches meet, and continuing from it could stay on the other branch. A friction iteration
+# that did not converge (info[1] == 2) keeps it: the kinematics there are sound. Failed
+# kinematics (info[1] >= 10) are cleared by the kinematics kernel itself.
+
 
 try:  # the compiled backend is optional: without numba only backend="numpy" works
     from .._jit import get_num_threads, njit, prange
@@ -130,7 +136,7 @@ if HAVE_NUMBA:
                     Rm, r, v, a, w, wd, wext[i if ext_all else 0], has_ext, friction, wk,
                     tau_out[i], W_out[i if want_W else 0], want_W, info[i],
                 )  # fmt: skip
-                if info[i, 1] != 0:  # never warm-start from a failed pose
+                if info[i, 1] != 0 and info[i, 1] != 2:  # see _FAILED_POSE
                     ks[0] = 0.0
 
     @njit(cache=True)
@@ -228,8 +234,8 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
                     mot,
                     Jcom, wk, qdd_out[i], info[i],
                 )  # fmt: skip
-                if info[i, 1] != 0:
-                    mot[nb * 48 + 2 * n] = 0.0  # never warm-start from a failed pose
+                if info[i, 1] != 0 and info[i, 1] != 2:  # see _FAILED_POSE
+                    mot[nb * 48 + 2 * n] = 0.0
 
     # ---- single-pose entry points on the packed model (lower.pack): a dozen arguments
     # instead of ~40, so that a servo-loop call is not dominated by numba's dispatch
@@ -257,8 +263,8 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
             for i in range(tau_out.shape[0]):
                 if not np.isfinite(tau_out[i]):
                     info[1] = 1
-        if info[1] != 0:  # a failed pose (e.g. a singular reaction system) is no warm start:
-            mot[nb * 24] = 0.0  # the next call starts from the reference configuration
+        if info[1] != 0 and info[1] != 2:  # see _FAILED_POSE
+            mot[nb * 24] = 0.0
 
     @njit(cache=True)
     def _fd_single_packed(fb, ib, kind, q, qd, tau, wext, flags, s, work, qdd_out, info):
@@ -290,8 +296,8 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
             for i in range(qdd_out.shape[0]):
                 if not np.isfinite(qdd_out[i]):
                     info[1] = 1
-        if info[1] != 0:
-            mot[nb * 48 + 2 * n] = 0.0  # never warm-start from a failed pose
+        if info[1] != 0 and info[1] != 2:  # see _FAILED_POSE
+            mot[nb * 48 + 2 * n] = 0.0
 
     # ---- the prepared calls (Solver.inverse_into / forward_into): the packed entry points
     # behind a length check that costs nanoseconds and keeps a wrong-length array from being
@@ -581,7 +587,8 @@ class Solver:
         friction : bool
             Include the load-dependent friction (the Solver's laws, e.g. a plant's).
         out : ndarray (nq,), optional
-            One pose, compiled backend: write qdd here (no allocation).
+            One pose: write qdd here and return it (float64, C-contiguous, writeable; no
+            allocation on the compiled backend).
 
         Returns
         -------
@@ -591,11 +598,34 @@ class Solver:
         Raises
         ------
         InputError, SingularityError, ConvergenceError
+            Bad arguments; a singular reaction system or loop closure; a friction iteration
+            that does not converge.
+        ModelError
+            The mass matrix is singular at the failing pose (a model without mass).
         """
         friction = flag(friction, "friction")
         q = real_array(q, "q")
+        if out is not None:
+            if q.ndim != 1:
+                raise InputError("out: for one pose only (q of shape (nq,)); a batch allocates")
+            if not (
+                isinstance(out, np.ndarray)
+                and out.dtype == np.float64
+                and out.shape == (self.nq,)
+                and out.flags.c_contiguous
+                and out.flags.writeable
+            ):
+                raise InputError(
+                    f"out must be a writeable C-contiguous float64 ndarray of shape ({self.nq},), "
+                    f"got {type(out).__name__} {getattr(out, 'dtype', '')} "
+                    f"{getattr(out, 'shape', '')}"
+                )
         if self.backend == "numpy":
-            return self._forward_numpy(q, qd, tau, wrench_ext, friction)
+            qdd = self._forward_numpy(q, qd, tau, wrench_ext, friction)
+            if out is None:
+                return qdd
+            out[:] = qdd
+            return out
         self._fd_setup()
         if q.ndim == 1:
             return self._forward_single(q, qd, tau, wrench_ext, friction, out)
@@ -761,7 +791,7 @@ class Solver:
                 f"{opt.max_iter} iterations (tolerance {opt.atol_qdd:g} + {opt.rtol:g} "
                 "relative); friction coefficients too large?"
             )
-        _raise_if_massless(self.model, q, "forward dynamics")
+        _raise_if_massless(self.model, q[k : k + 1], "forward dynamics", k0=k)
         raise SingularityError(f"forward dynamics: reaction system singular at sample {k}")
 
     def _raise(self, info, where, q, qd, qdd, we):
@@ -811,7 +841,7 @@ class Solver:
         """
         if outputs not in OUTPUTS:
             raise InputError(f"outputs must be one of {OUTPUTS}, got {outputs!r}")
-        return Workspace(self, bool(friction), outputs == "all")
+        return Workspace(self, flag(friction, "friction"), outputs == "all")
 
     def inverse_into(self, ws, q, qd, qdd, wrench_ext=None) -> None:
         """:meth:`inverse` for one pose into ``ws.tau`` [N] (and ``ws.wrench`` [N, N·m]).
@@ -841,8 +871,11 @@ class Solver:
         InputError, SingularityError, ConvergenceError
             As :meth:`inverse` (only when the pose fails).
         """
-        if ws._solver is not self:
-            raise InputError("ws: a Workspace of another Solver (make it with this .workspace())")
+        if getattr(ws, "_solver", None) is not self:
+            raise InputError(
+                "ws must be a Workspace of this Solver (make it with this .workspace()), got "
+                f"{type(ws).__name__}"
+            )
         if not ws._fast:
             res = self.inverse(q, qd, qdd, wrench_ext, friction=ws.friction, outputs=ws.outputs)
             if ws._want_W:
@@ -896,8 +929,11 @@ class Solver:
         InputError, SingularityError, ConvergenceError
             As :meth:`forward` (only when the pose fails).
         """
-        if ws._solver is not self:
-            raise InputError("ws: a Workspace of another Solver (make it with this .workspace())")
+        if getattr(ws, "_solver", None) is not self:
+            raise InputError(
+                "ws must be a Workspace of this Solver (make it with this .workspace()), got "
+                f"{type(ws).__name__}"
+            )
         if not ws._fast:
             ws.qdd[:] = self.forward(q, qd, tau, wrench_ext, friction=ws.friction)
             return

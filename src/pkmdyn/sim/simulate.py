@@ -62,8 +62,15 @@ def check_arguments(plant, controllers, traj, wrench_ext, dt_plant, method, fric
             f"{type(controllers).__name__}"
         )
     for i, c in enumerate(controllers):
-        if not isinstance(c, Controller):
-            raise InputError(f"controllers[{i}] must be a Controller, got {type(c).__name__}")
+        # any object with a name and command(k, q, qd) is a controller (a user's own too)
+        if not (isinstance(c, Controller) or (
+            isinstance(getattr(c, "name", None), str) and callable(getattr(c, "command", None))
+        )):
+            raise InputError(
+                f"controllers[{i}] must be a Controller (pkmdyn.sim.make_controller) or an "
+                f"object with a str 'name' and a method command(k, q, qd), got "
+                f"{type(c).__name__}"
+            )
     if not isinstance(traj, Trajectory):
         raise InputError(
             f"traj must be a Trajectory (sampled at the control instants), got "
