@@ -1,6 +1,7 @@
 """Draw docs/fig_frames.png (+ .svg): the frame conventions of a model file (docs/model.md §1).
 
-A schematic, drawn from the conventions (not from a model): run ``python docs/make_frames_figure.py``.
+A schematic, drawn from the conventions (not from a model):
+``python docs/make_frames_figure.py``.
 """
 
 from pathlib import Path

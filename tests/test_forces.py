@@ -254,7 +254,8 @@ def test_massless_crank_with_a_csv_force_names_the_mass_not_the_times(tmp_path):
     backend refuses force elements up front.)"""
     (tmp_path / "tq.csv").write_text("t,torque_Nm\n0.0,0.0\n1.0,10.0\n")
     toml = tmp_path / "m.toml"
-    _write_toml(toml, _crank([{"kind": "joint_force", "name": "tq", "joint": "M", "csv": "tq.csv"}]))
+    force = {"kind": "joint_force", "name": "tq", "joint": "M", "csv": "tq.csv"}
+    _write_toml(toml, _crank([force]))
     m = load_model(toml)
     t = np.array([0.0, 0.5, 1.0])
     z = np.zeros((3, 1))

@@ -42,14 +42,14 @@ LAYER = {
 }
 
 
-def _top(path: Path) -> str:
-    rel = path.relative_to(SRC)
+def _top(path: Path, root: Path = SRC) -> str:
+    rel = path.relative_to(root)
     return rel.parts[0].removesuffix(".py")
 
 
-def _imports(path: Path):
+def _imports(path: Path, root: Path = SRC):
     tree = ast.parse(path.read_text())
-    pkg = path.relative_to(SRC).parent.parts
+    pkg = path.relative_to(root).parent.parts
     for node in ast.walk(tree):
         if isinstance(node, ast.ImportFrom):
             if node.level:
@@ -88,14 +88,13 @@ def test_imports_only_go_down(path):
 
 
 def test_contract_catches_a_violation(tmp_path):
-    bad = SRC / "solver" / "_contract_probe.py"
+    # a probe in a copy of the layout, never in src/ (other test processes hash src/ meanwhile)
+    bad = tmp_path / "solver" / "_contract_probe.py"
+    bad.parent.mkdir()
     bad.write_text("from ..mechanisms import mechanism_for\n")
-    try:
-        me = _top(bad)
-        found = [o for _, o in _imports(bad)]
-        assert found == ["mechanisms"] and LAYER["mechanisms"] >= LAYER[me]
-    finally:
-        bad.unlink()
+    me = _top(bad, tmp_path)
+    found = [o for _, o in _imports(bad, tmp_path)]
+    assert me == "solver" and found == ["mechanisms"] and LAYER["mechanisms"] >= LAYER[me]
 
 
 def test_solver_imports_no_mechanism():

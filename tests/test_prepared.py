@@ -64,8 +64,8 @@ def test_bit_identical_along_the_path_and_through_failures(name):
     seq = poses[:20] + [(bad[0], *poses[20][1:])] + poses[20:] + poses[::-1]
     for i, (q, qd, qdd) in enumerate(seq):
         chk = _raised(s.inverse, q, qd, qdd, we, outputs="all")
+        assert (chk is not None) == (i == 20), (i, chk)  # the bad pose fails, only it
         if chk is not None:
-            assert i == 20, chk
             assert _raised(s.inverse_into, ws, q, qd, qdd, we) == chk
             continue
         tau, W = s.inverse(q, qd, qdd, we, outputs="all")

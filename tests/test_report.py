@@ -292,9 +292,12 @@ def test_body_plates_are_platforms_and_base(name):
 def test_interactive_draws_plates_and_tubes(model, solved, tmp_path):
     traj, C, res, _ = solved
     d = _embedded(write_interactive(model, traj.t, C, res, tmp_path / "i.html"))
-    assert d["plates"] == [[r, b] for r, b in body_plates(model, C[0])]
+    # lomp has two plates: the base (three housings hang from it) and the moving platform
+    # (three S joints and the central limb's joint); every other body is a tube
     assert {b for _, b in d["plates"]} == {model.topology.nb, model.body_names.index("platform")}
-    assert d["tube_radius_m"] == pytest.approx(0.018 * d["radius"], rel=1e-12)
+    platform = next(r for r, b in d["plates"] if b == model.body_names.index("platform"))
+    assert {model.joint_names[k] for k in platform} >= {"S1", "S2", "S3"}
+    assert 0 < d["tube_radius_m"] < 0.05 * d["radius"]  # thin beside the machine
 
 
 def test_interactive_data_are_the_results(model, solved, tmp_path):

@@ -409,6 +409,17 @@ def forward_dynamics(
     -------
     ForwardResult
         ``qdd`` (N, nq) and ``reactions`` (ReactionResult).
+
+    Raises
+    ------
+    InputError
+        Bad arguments (named).
+    SingularityError, ConvergenceError
+        A singular reaction system, or a friction iteration that does not converge (names the
+        sample).
+    ModelError
+        The mass matrix is singular there: a model without mass on some direction (names the
+        bodies and the field).
     """
     mech = mechanism_for(model)
     q, qd = _states(mech, {"q": q, "qd": qd})

@@ -140,6 +140,9 @@ def simulate(
         The plant's state under a controller leaves a stroke or joint-angle limit or comes
         near a singularity (checked at every control instant; names the controller, time and
         limit). The simulation stops there: no result for a plant outside its workspace.
+    ModelError
+        The plant's mass matrix is singular at the start (a model without mass on some
+        direction: names the bodies and the field).
     """
     if not isinstance(backend, str) or backend not in BACKENDS:
         raise InputError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
