@@ -641,10 +641,14 @@ def identify(
     if len(bad_groups) == ng:  # nothing to fit: an error, not a result of None everywhere
         if not moving.any():
             why = f"no joint moves (every joint rate is below eps = {opt.eps:g} m/s or rad/s)"
-        elif all(len(g) == 1 for g in sets):
+        elif set(col_group[np.linalg.norm(X, axis=0) <= rcond * part_norms(Ac0)]) >= set(
+            range(ng)
+        ):  # every group has a column the data leave at zero
             why = "no group is excited (the moving joints carry no normal load)"
         else:
-            why = "the groups cannot be told apart on this trajectory"
+            why = "the groups cannot be told apart on this trajectory (collinear columns: " + (
+                "; ".join(" + ".join(g) for g in sets if len(g) > 1) or "within a group"
+            ) + ")"
         raise InputError(
             f"identify: no friction coefficient is identifiable from these {N} samples: {why}; "
             "use a trajectory that moves the joints under load"
