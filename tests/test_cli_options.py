@@ -22,6 +22,11 @@ def test_version():
 
     p = run("--version")
     assert p.returncode == 0 and p.stdout.strip() == f"pkmdyn {__version__}"
+    # python -m pkmdyn is the same command
+    m = subprocess.run(
+        [sys.executable, "-m", "pkmdyn", "--version"], capture_output=True, text=True, timeout=120
+    )
+    assert m.returncode == 0 and m.stdout.strip() == f"pkmdyn {__version__}", m.stderr
 
 
 @pytest.mark.parametrize("cmd", ["dynamics", "kinematics", "control", "paper"])

@@ -45,14 +45,15 @@ app.add_typer(import_app, name="import")
 
 
 def _announce_compile(mode) -> None:
-    """One stderr line before the numba kernels are compiled for the first time (about half
-    a minute; later runs load them from the cache in well under a second)."""
+    """One stderr line before the numba kernels are compiled for the first time (about a
+    minute on two cores: 62 s measured; later runs load them from the cache in about a
+    second)."""
     from ._jit import CACHE_DIR
 
     if mode != "quiet" and not (CACHE_DIR.is_dir() and any(CACHE_DIR.iterdir())):
         sys.stderr.write(
-            f"note: compiling the numba kernels (first use of this version, about half a "
-            f"minute; cached in {CACHE_DIR})\n"
+            f"note: compiling the numba kernels (first use of this version, about a minute; "
+            f"cached in {CACHE_DIR})\n"
         )
 
 
