@@ -1,7 +1,8 @@
 """The import-layer contract: each package imports only the layers below it.
 
 Layers (low to high): errors, spatial, table -> _toml, _checks -> model, trajectory ->
-mechanisms | solver -> dynamics -> sim -> io | report -> studies -> cli and the package root.
+mechanisms | solver -> dynamics -> sim -> io | report -> studies -> cli and the package root ->
+__main__ (python -m pkmdyn).
 Siblings on one layer (mechanisms and solver; io and report) do not import each other. Checked
 on the source (every import statement, including those inside functions), so a violation fails
 CI.
@@ -38,7 +39,7 @@ LAYER = {
     "studies": 6,
     "cli": 7,
     "__init__": 7,
-    "__main__": 7,
+    "__main__": 8,  # python -m pkmdyn: runs the cli
 }
 
 
