@@ -183,6 +183,12 @@ def test_forward_out_is_checked_and_honoured(backend):
     for bad in (np.zeros(2), np.zeros(3, np.float32), ro, [0.0, 0.0, 0.0], np.zeros((3, 1))):
         with pytest.raises(InputError, match=r"out must be a writeable C-contiguous float64"):
             s.forward(q, qd, tau, we, out=bad)
+    # a non-finite tau or wrench: the same one-line error from the checked and prepared call
+    ws = s.workspace()
+    for bad_tau, bad_we, name in ((tau * np.nan, we, "tau"), (tau, we * np.inf, "wrench_ext")):
+        for call, args in ((s.forward, ()), (s.forward_into, (ws,))):
+            with pytest.raises(InputError, match=rf"^{name}: values must be finite, got \["):
+                call(*args, q, qd, bad_tau, bad_we)
     with pytest.raises(InputError, match="out: for one pose only"):
         s.forward(np.tile(q, (2, 1)), np.tile(qd, (2, 1)), tau, we, out=out)
     with pytest.raises(InputError, match="chunk must be an integer"):

@@ -674,11 +674,13 @@ class Solver:
             self._fd_work = np.zeros(nb * 48 + 2 * n + self._nks + nb * 6 * n + ws)
 
     def _forward_single(self, q, qd, tau, wrench_ext, friction, out):
+        # finiteness is checked only when the kernel fails (a NaN input makes qdd NaN, which
+        # fails): the same errors, without two isfinite passes on every servo-loop call
         q = self._check_pose("q", q)
         qd = self._check_pose("qd", qd)
-        tau = self._check_tau(tau)
+        tau = self._check_tau(tau, finite=False)
         has_ext = wrench_ext is not None
-        we = self._zero6 if not has_ext else self._check_we(wrench_ext)
+        we = self._zero6 if not has_ext else self._check_we(wrench_ext, finite=False)
         qdd = np.empty(self.nq) if out is None else out
         info = self._fd_info
         if self._fd_packed is not None:
@@ -688,6 +690,7 @@ class Solver:
                 fb, ib, self._kin[0], q, qd, tau, we, flags, self._fd_s, self._fd_work, qdd, info
             )
             if info[1] != 0:
+                self._fd_inputs_finite(tau, we)
                 self._raise_fd(info[None], np.array([0]), q[None], qd[None], we[None])
             return qdd
         cf, comp, _ = self._fd
@@ -707,26 +710,34 @@ class Solver:
                 qdd, info,
             )  # fmt: skip
         if info[1] != 0 or not np.isfinite(qdd).all():
+            self._fd_inputs_finite(tau, we)
             self._raise_fd(info[None], np.array([0]), q[None], qd[None], we[None])
         return qdd
 
-    def _check_tau(self, tau):
-        """Actuator forces (na,) of one pose, finite [N]."""
+    def _check_tau(self, tau, finite=True):
+        """Actuator forces (na,) of one pose [N], finite unless ``finite`` is False."""
         tau = real_array(tau, "tau", f"({self.na},) [N]")
         if tau.shape != (self.na,):
             raise InputError(f"tau must have shape ({self.na},) for one pose, got {tau.shape}")
-        if not np.isfinite(tau).all():
-            raise InputError(f"tau: values must be finite, got {tau.tolist()}")
+        if finite:
+            self._fd_inputs_finite(tau, None)
         return tau
 
-    def _check_we(self, wrench_ext):
-        """External wrench (6,) of one pose, finite [N, N·m]."""
+    def _check_we(self, wrench_ext, finite=True):
+        """External wrench (6,) of one pose [N, N·m], finite unless ``finite`` is False."""
         we = real_array(wrench_ext, "wrench_ext")
         if we.shape != (6,):
             raise InputError(f"wrench_ext must have shape (6,) for one pose, got {we.shape}")
-        if not np.isfinite(we).all():
-            raise InputError(f"wrench_ext: values must be finite, got {we.tolist()}")
+        if finite:
+            self._fd_inputs_finite(None, we)
         return we
+
+    @staticmethod
+    def _fd_inputs_finite(tau, we) -> None:
+        """InputError naming ``tau`` or ``wrench_ext`` (one pose) if it is not finite."""
+        for name, x in (("tau", tau), ("wrench_ext", we)):
+            if x is not None and not np.isfinite(x).all():
+                raise InputError(f"{name}: values must be finite, got {np.asarray(x).tolist()}")
 
     def _fd_motion(self, q, qd):
         """Numpy kinematics of N poses: body motion at (q, qd, 0) and COM Jacobians."""
@@ -971,6 +982,7 @@ class Solver:
         a = [np.asarray(v, dtype=np.float64)[None] for v in (*x, we)]
         if which == "inverse":
             self._raise(info[None], np.array([0]), *a)
+        self._fd_inputs_finite(a[2][0], None if we is ws._zero6 else a[3][0])
         self._raise_fd(info[None], np.array([0]), a[0], a[1], a[3])
 
 
