@@ -96,3 +96,14 @@ def flag(v, name: str) -> bool:
     if not isinstance(v, bool | np.bool_):
         raise InputError(f"{name} must be True or False, got {v!r}")
     return bool(v)
+
+
+def finite_rows(a: np.ndarray, name: str) -> None:
+    """InputError naming the first sample (row; element of a 1-D array) of ``a`` that is not
+    finite: ``"<name>: sample k is not finite (<values>)"``."""
+    fin = np.isfinite(a)
+    if fin.all():
+        return
+    k = int(np.argmax(~fin.reshape(a.shape[0], -1).all(axis=1)))
+    row = a[k].tolist() if a.ndim > 1 else a[k]
+    raise InputError(f"{name}: sample {k} is not finite ({row})")

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
-from ._checks import real_array
+from ._checks import finite_rows, real_array
 from .errors import InputError
 
 __all__ = [
@@ -96,10 +96,7 @@ class Trajectory:
         t = real_array(self.t, f"{what}t", "(N,) [s]")
         if t.ndim != 1:
             raise InputError(f"{what}t must have shape (N,) [s], got {t.shape}")
-        bad = ~np.isfinite(t)
-        if bad.any():
-            k = int(np.argmax(bad))
-            raise InputError(f"{what}t: sample {k} is not finite ({t[k]})")
+        finite_rows(t, f"{what}t")
         step = np.diff(t)
         if (step <= 0).any():
             k = int(np.argmax(step <= 0)) + 1
@@ -117,10 +114,7 @@ class Trajectory:
                     f"{what}{key} must have shape {want} (one row per sample of t, like q), "
                     f"got {a.shape}"
                 )
-            bad = ~np.isfinite(a).all(axis=1)
-            if bad.any():
-                k = int(np.argmax(bad))
-                raise InputError(f"{what}{key}: sample {k} is not finite ({a[k].tolist()})")
+            finite_rows(a, f"{what}{key}")
             shape = a.shape
             object.__setattr__(self, key, a)
 

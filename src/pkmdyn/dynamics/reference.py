@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import flag, real_array
+from .._checks import finite_rows, flag, real_array
 from ..errors import InputError, ModelError, PkmdynError, SingularityError
 from ..mechanisms import BodyMotion, mechanism_for
 from ..solver import (
@@ -59,9 +59,7 @@ def _states(mech, named: dict) -> list[np.ndarray]:
             )
         if a.shape[0] == 0:
             raise InputError(f"{name}: no samples (N = 0)")
-        if not np.all(np.isfinite(a)):
-            k = int(np.argmax(~np.isfinite(a).all(axis=1)))
-            raise InputError(f"{name}: sample {k} is not finite ({a[k].tolist()})")
+        finite_rows(a, name)
         if out and a.shape[0] != out[0].shape[0]:
             raise InputError(
                 f"{name} has {a.shape[0]} samples, {next(iter(named))} has {out[0].shape[0]}"

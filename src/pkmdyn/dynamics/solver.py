@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import flag, real_array
+from .._checks import finite_rows, flag, real_array
 from ..errors import ConvergenceError, InputError, SingularityError
 from ..mechanisms import BodyMotion, mechanism_for
 from ..solver import SolverOptions
@@ -789,10 +789,7 @@ class Solver:
 
     def _raise_fd(self, info, where, q, qd, we):
         for name, x in (("q", q), ("qd", qd), ("wrench_ext", we)):
-            fin = np.isfinite(x).all(axis=1)
-            if not fin.all():
-                k = int(np.argmax(~fin))
-                raise InputError(f"{name}: sample {k} is not finite ({x[k].tolist()})")
+            finite_rows(x, name)
         k = int(where[0]) if where.size else 0
         _raise_kinematics(info[k, 1], f"forward dynamics at sample {k}")
         if info[k, 1] == 2:
@@ -807,10 +804,7 @@ class Solver:
 
     def _raise(self, info, where, q, qd, qdd, we):
         for name, x in (("q", q), ("qd", qd), ("qdd", qdd), ("wrench_ext", we)):
-            fin = np.isfinite(x).all(axis=1)
-            if not fin.all():
-                k = int(np.argmax(~fin))
-                raise InputError(f"{name}: sample {k} is not finite ({x[k].tolist()})")
+            finite_rows(x, name)
         k = int(where[0]) if where.size else 0
         _raise_kinematics(info[k, 1], f"inverse dynamics at sample {k}")
         if info[k, 1] == 2:
@@ -882,11 +876,7 @@ class Solver:
         InputError, SingularityError, ConvergenceError
             As :meth:`inverse` (only when the pose fails).
         """
-        if getattr(ws, "_solver", None) is not self:
-            raise InputError(
-                "ws must be a Workspace of this Solver (make it with this .workspace()), got "
-                f"{type(ws).__name__}"
-            )
+        self._check_ws(ws)
         if not ws._fast:
             res = self.inverse(q, qd, qdd, wrench_ext, friction=ws.friction, outputs=ws.outputs)
             if ws._want_W:
@@ -940,11 +930,7 @@ class Solver:
         InputError, SingularityError, ConvergenceError
             As :meth:`forward` (only when the pose fails).
         """
-        if getattr(ws, "_solver", None) is not self:
-            raise InputError(
-                "ws must be a Workspace of this Solver (make it with this .workspace()), got "
-                f"{type(ws).__name__}"
-            )
+        self._check_ws(ws)
         if not ws._fast:
             ws.qdd[:] = self.forward(q, qd, tau, wrench_ext, friction=ws.friction)
             return
@@ -967,6 +953,13 @@ class Solver:
             return
         if info[1] != 0:
             self._prepared_fail(ws, "forward", (q, qd, tau), we)
+
+    def _check_ws(self, ws) -> None:
+        if getattr(ws, "_solver", None) is not self:
+            raise InputError(
+                "ws must be a Workspace of this Solver (make it with this .workspace()), got "
+                f"{type(ws).__name__}"
+            )
 
     def _prepared_fail(self, ws, which, x, we):
         """The checked call's error for a prepared call that failed (info[1] != 0)."""

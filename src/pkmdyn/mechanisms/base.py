@@ -13,7 +13,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .._checks import real_array
+from .._checks import finite_rows, real_array
 from ..errors import ConvergenceError, InputError, LimitError, ModelError, SingularityError
 from ..spatial import cross, dot, rot_x, rot_y
 
@@ -144,9 +144,7 @@ def as_samples(x, name: str, width: int) -> np.ndarray:
         a = a[None, :]
     if a.ndim != 2 or a.shape[1] != width:
         raise InputError(f"{name} must have shape (N, {width}), got {np.shape(x)}")
-    if not np.all(np.isfinite(a)):
-        k = int(np.argmax(~np.isfinite(a).all(axis=1)))
-        raise InputError(f"{name}: sample {k} is not finite ({a[k].tolist()})")
+    finite_rows(a, name)
     return a
 
 

@@ -16,7 +16,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from .._checks import flag, real_array
+from .._checks import finite_rows, flag, real_array
 from ..errors import ConvergenceError, InputError, SingularityError
 from ..model import Model
 from ..spatial import cross, dot
@@ -346,10 +346,7 @@ def _check_times(t, N: int, name: str = "t"):
     a = real_array(t, name, f"({N},) [s]")
     if a.shape != (N,):
         raise InputError(f"{name} must have shape ({N},), got {a.shape}")
-    bad = ~np.isfinite(a)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise InputError(f"{name}: sample {k} is not finite ({a[k]})")
+    finite_rows(a, name)
     return a
 
 

@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from .._checks import real_array, real_number
+from .._checks import finite_rows, real_array, real_number
 from ..errors import ConvergenceError, InputError, ModelError
 from ..mechanisms import mechanism_for
 from ..solver import CoulombViscous, SolverOptions, Stribeck, geometry, sign
@@ -482,10 +482,7 @@ def identify(
             f"tau_measured must have shape ({N}, {na}) (samples of the trajectory, actuators "
             f"{', '.join(model.actuators)}), got {tau_m.shape}"
         )
-    bad = ~np.isfinite(tau_m).all(axis=1)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise InputError(f"tau_measured: sample {k} is not finite ({tau_m[k].tolist()})")
+    finite_rows(tau_m, "tau_measured")
     if not tau_m.any():
         raise InputError(
             f"tau_measured is zero at all {N} samples: no measured force, nothing to identify "
