@@ -111,6 +111,15 @@ def _simulate(a, backend):
     return r.q, r.qd, r.tau
 
 
+#: bad values of a time step [s] (paper_circle and default_path)
+BAD_STEP = [
+    ("negative", -0.05),
+    ("nan", float("nan")),
+    ("inf", float("inf")),
+    ("zero", 0.0),
+    ("string", "0.05"),
+]
+
 ENTRIES = {
     "load_model": dict(
         clean=lambda d: {"name_or_path": "lomp"},
@@ -302,14 +311,7 @@ ENTRIES = {
                 ("inf", float("inf")),
                 ("string", "1"),
             ],
-            "dt": [
-                ("negative", -0.05),
-                ("nan", float("nan")),
-                ("inf", float("inf")),
-                ("zero", 0.0),
-                ("string", "0.05"),
-                ("none", None),
-            ],
+            "dt": [*BAD_STEP, ("none", None)],
             "model": [("string", "lomp"), ("none", None)],
         },
     ),
@@ -318,14 +320,7 @@ ENTRIES = {
         run=lambda a, b: _fields(pkmdyn.default_path(**_m(a)), ("t", "q", "qd", "qdd")),
         arrays={},
         options={
-            "dt": [
-                ("negative", -0.05),
-                ("nan", float("nan")),
-                ("inf", float("inf")),
-                ("zero", 0.0),
-                ("string", "0.05"),
-                ("bool", True),
-            ],
+            "dt": [*BAD_STEP, ("bool", True)],
             "model": [("string", "lomp"), ("none", None)],
         },
     ),
