@@ -91,7 +91,20 @@ def params(mech, *, tol: float = 1e-13, max_iter: int = 50, max_step: float = 0.
 def state_size(idx) -> int:
     """Floats of the per-sequence state ``ks`` of :func:`motion` for the packed ``idx``."""
     nb, nv, nball, nq = idx[NB], idx[NV], idx[NBALL], idx[NQ]
-    return 1 + nv + 9 * nball + nv * nv + nv + nb * 12 + nv * 6 + nq
+    return 1 + nv + 9 * nball + nv * nv + nv + nb * 12 + nv * 6 + _scratch_size(nv, nb) + nq
+
+
+# scratch offsets: every small array of the kernel is a view of the scratch part of ``ks`` (an
+# allocation costs about as much as a Newton step's arithmetic on a small machine); regions of
+# functions that are live at the same time do not overlap
+SC_POSES, SC_EULER, SC_PHI, SC_CC, SC_TWISTS, SC_AX, SC_BT, SC_NV = (
+    0, 48, 90, 102, 114, 132, 135, 153
+)  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def _scratch_size(nv, nb):
+    return SC_NV + 4 * nv + 12 * nb
 
 
 # ------------------------------------------------------------------------------- helpers
@@ -181,17 +194,18 @@ def _lu_solve(LU, piv, b, m):
 
 # ------------------------------------------------------------------------------ tree
 @njit(cache=True)
-def _poses(g, ix, x, balls, R, r, S):
+def _poses(g, ix, x, balls, R, r, S, sc):
     """Body poses R (nb, 3, 3), r (nb, 3) and current screws S (nv, 6) at (x, balls)."""
     nb = ix[NB]
-    Rj = np.empty((3, 3))
-    Rk = np.empty((3, 3))
-    T = np.empty((3, 3))
-    Rp = np.empty((3, 3))
-    rp = np.empty(3)
-    dj = np.empty(3)
-    ax = np.empty(3)
-    c = np.empty(3)
+    o = SC_POSES
+    Rj = sc[o : o + 9].reshape(3, 3)
+    Rk = sc[o + 9 : o + 18].reshape(3, 3)
+    T = sc[o + 18 : o + 27].reshape(3, 3)
+    Rp = sc[o + 27 : o + 36].reshape(3, 3)
+    rp = sc[o + 36 : o + 39]
+    dj = sc[o + 39 : o + 42]
+    ax = sc[o + 42 : o + 45]
+    c = sc[o + 45 : o + 48]
     for oi in range(nb):
         b = ix[ix[O_ORDER] + oi]
         p = ix[ix[O_PARENT] + b]
@@ -265,19 +279,27 @@ def _poses(g, ix, x, balls, R, r, S):
 
 
 @njit(cache=True)
-def _euler(Rb, e, phi, Einv):
-    """Tait-Bryan angles phi (3,) of Rb = R_e0 R_e1 R_e2 and the inverse of E (w = E phid)."""
+def _euler(Rb, e, phi, Einv, sc):
+    """Tait-Bryan angles phi (3,) of Rb = R_e0 R_e1 R_e2 and the inverse of E (w = E phid);
+    returns E (a view of the scratch ``sc``)."""
     i, j, k = e[0], e[1], e[2]
     cyc = (i == 0 and j == 1) or (i == 1 and j == 2) or (i == 2 and j == 0)
     eps = 1.0 if cyc else -1.0
     phi[1] = math.asin(min(1.0, max(-1.0, eps * Rb[i, k])))
     phi[0] = math.atan2(-eps * Rb[j, k], Rb[k, k])
     phi[2] = math.atan2(-eps * Rb[i, j], Rb[i, i])
-    E = np.zeros((3, 3))
-    A0 = np.empty((3, 3))
-    A1 = np.empty((3, 3))
-    ei = np.zeros(3)
-    ej = np.zeros(3)
+    o = SC_EULER
+    E = sc[o : o + 9].reshape(3, 3)
+    A0 = sc[o + 9 : o + 18].reshape(3, 3)
+    A1 = sc[o + 18 : o + 27].reshape(3, 3)
+    A01 = sc[o + 27 : o + 36].reshape(3, 3)
+    ei = sc[o + 36 : o + 39]
+    ej = sc[o + 39 : o + 42]
+    for m in range(3):
+        ei[m] = 0.0
+        ej[m] = 0.0
+        for m2 in range(3):
+            E[m, m2] = 0.0
     ei[i] = 1.0
     ej[j] = 1.0
     _rodrigues(ei, phi[0], A0)
@@ -285,7 +307,6 @@ def _euler(Rb, e, phi, Einv):
     E[i, 0] = 1.0
     for m in range(3):
         E[m, 1] = A0[m, j]
-    A01 = np.empty((3, 3))
     _mat3(A0, A1, A01)
     for m in range(3):
         E[m, 2] = A01[m, k]
@@ -315,7 +336,7 @@ def _row(A, row, coef, S, anc_o, body, nv, add):
 
 
 @njit(cache=True)
-def _system(g, ix, x, R, r, S, target, mode, F, A):
+def _system(g, ix, x, R, r, S, target, mode, F, A, sc):
     """Residuals F (nv,) and Jacobian A (nv, nv): closure rows, then the coordinate rows of
     ``mode`` (0 declared coordinates q, 1 actuator coordinates)."""
     nv, nr = ix[NV], ix[NR]
@@ -323,8 +344,8 @@ def _system(g, ix, x, R, r, S, target, mode, F, A):
     for i in range(nv):
         for k in range(nv):
             A[i, k] = 0.0
-    cc = np.empty(6)
-    cq = np.empty(6)
+    cc = sc[SC_CC : SC_CC + 6]
+    cq = sc[SC_CC + 6 : SC_CC + 12]
     for i in range(nr):
         cut = ix[ix[O_ROWCUT] + i]
         p = ix[ix[O_CUTP] + cut]
@@ -370,8 +391,8 @@ def _system(g, ix, x, R, r, S, target, mode, F, A):
         _row(A, i, cc, S, anc, ch, nv, True)
         _row(A, i, cq, S, anc, p, nv, True)
     n = ix[NQ] if mode == 0 else ix[NA]
-    phi = np.empty(3)
-    Einv = np.empty((3, 3))
+    phi = sc[SC_PHI : SC_PHI + 3]
+    Einv = sc[SC_PHI + 3 : SC_PHI + 12].reshape(3, 3)
     e = ix[ix[O_EULER] : ix[O_EULER] + 3]
     for i in range(n):
         row = nr + i
@@ -399,7 +420,7 @@ def _system(g, ix, x, R, r, S, target, mode, F, A):
             cc[0], cc[1], cc[2] = _cross(r[idx, 0], r[idx, 1], r[idx, 2], ec0, ec1, ec2)
             cc[3 + comp] = 1.0
         else:
-            _euler(R[idx], e, phi, Einv)
+            _euler(R[idx], e, phi, Einv, sc)
             d = phi[comp] - target[i]
             F[row] = (d + math.pi) % (2.0 * math.pi) - math.pi
             cc[0], cc[1], cc[2] = Einv[comp, 0], Einv[comp, 1], Einv[comp, 2]
@@ -407,12 +428,12 @@ def _system(g, ix, x, R, r, S, target, mode, F, A):
 
 
 @njit(cache=True)
-def _twists(ix, S, xd, xdd, V, Acc, with_xdd):
+def _twists(ix, S, xd, xdd, V, Acc, with_xdd, sc):
     """Body twists V and spatial accelerations Acc (nb, 6) (xdd ignored unless with_xdd)."""
     nb = ix[NB]
-    Vc = np.empty(6)
-    Vp = np.empty(6)
-    Ab = np.empty(6)
+    Vc = sc[SC_TWISTS : SC_TWISTS + 6]
+    Vp = sc[SC_TWISTS + 6 : SC_TWISTS + 12]
+    Ab = sc[SC_TWISTS + 12 : SC_TWISTS + 18]
     for oi in range(nb):
         b = ix[ix[O_ORDER] + oi]
         p = ix[ix[O_PARENT] + b]
@@ -448,7 +469,7 @@ def _twists(ix, S, xd, xdd, V, Acc, with_xdd):
 
 
 @njit(cache=True)
-def _bias(g, ix, R, r, V, Acc, b):
+def _bias(g, ix, R, r, V, Acc, b, sc):
     """Second derivatives of the closure rows b[:nr] and of the declared coordinate rows
     b[nr:] for the twists V and spatial accelerations Acc (the velocity-product part)."""
     nr = ix[NR]
@@ -519,8 +540,8 @@ def _bias(g, ix, R, r, V, Acc, b):
                 + 2.0 * (Nd0 * E0 + Nd1 * E1 + Nd2 * E2)
                 + N0 * G0 + N1 * G1 + N2 * G2
             )  # fmt: skip
-    phi = np.empty(3)
-    Einv = np.empty((3, 3))
+    phi = sc[SC_PHI : SC_PHI + 3]
+    Einv = sc[SC_PHI + 3 : SC_PHI + 12].reshape(3, 3)
     e = ix[ix[O_EULER] : ix[O_EULER] + 3]
     for i in range(ix[NQ]):
         kind = ix[ix[O_QKIND] + i]
@@ -539,7 +560,7 @@ def _bias(g, ix, R, r, V, Acc, b):
                 comp
             ]
         else:  # phidd = E^-1 (wd - Ed phid)
-            E = _euler(R[idx], e, phi, Einv)
+            E = _euler(R[idx], e, phi, Einv, sc)
             pd0 = Einv[0, 0] * w0 + Einv[0, 1] * w1 + Einv[0, 2] * w2
             pd1 = Einv[1, 0] * w0 + Einv[1, 1] * w1 + Einv[1, 2] * w2
             pd2 = Einv[2, 0] * w0 + Einv[2, 1] * w1 + Einv[2, 2] * w2
@@ -578,15 +599,22 @@ def _views(ix, ks):
 
 
 @njit(cache=True, inline="always")
+def _scratch(ix, ks):
+    """The scratch part of ``ks`` (after S, before the previous q)."""
+    nb, nv, nball = ix[NB], ix[NV], ix[NBALL]
+    o = 1 + nv + 9 * nball + nv * nv + nv + 12 * nb + 6 * nv
+    return ks[o : o + _scratch_size(nv, nb)]
+
+
+@njit(cache=True, inline="always")
 def _q_prev(ix, ks):
     n = ix[NQ]
     return ks[ks.size - n :]
 
 
 @njit(cache=True)
-def _expm(d0, d1, d2, out):
+def _expm(d0, d1, d2, out, ax):
     th = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-    ax = np.empty(3)
     if th < 1e-300:
         ax[0], ax[1], ax[2] = 1.0, 0.0, 0.0
     else:
@@ -595,7 +623,7 @@ def _expm(d0, d1, d2, out):
 
 
 @njit(cache=True)
-def _apply(ix, x, balls, dx, scale, B, T):
+def _apply(ix, x, balls, dx, scale, B, T, ax):
     """x += scale dx, the balls turned by exp([scale dx]x) (their entries of x stay 0)."""
     nv = ix[NV]
     for k in range(nv):
@@ -605,7 +633,7 @@ def _apply(ix, x, balls, dx, scale, B, T):
         if kb < 0:
             continue
         v0 = ix[ix[O_VFIRST] + b]
-        _expm(scale * dx[v0], scale * dx[v0 + 1], scale * dx[v0 + 2], B)
+        _expm(scale * dx[v0], scale * dx[v0 + 1], scale * dx[v0 + 2], B, ax)
         for m in range(3):
             x[v0 + m] = 0.0
         _mat3(B, balls[kb], T)
@@ -630,10 +658,12 @@ def positions(geo, idx, q, ks):
             ks[0] = 0.0
             return 1, 0
     cold = ks[0] == 0.0
-    F = np.empty(nv)
-    dx = np.empty(nv)
-    B = np.empty((3, 3))
-    T = np.empty((3, 3))
+    sc = _scratch(ix, ks)
+    F = sc[SC_NV : SC_NV + nv]
+    dx = sc[SC_NV + nv : SC_NV + 2 * nv]
+    B = sc[SC_BT : SC_BT + 9].reshape(3, 3)
+    T = sc[SC_BT + 9 : SC_BT + 18].reshape(3, 3)
+    ax = sc[SC_AX : SC_AX + 3]
     if cold:
         for k in range(nv):
             x[k] = 0.0
@@ -652,13 +682,13 @@ def positions(geo, idx, q, ks):
                 d = (d + math.pi) % (2.0 * math.pi) - math.pi
             dx[nr + i] = d
         _lu_solve(LU, piv, dx, nv)
-        _apply(ix, x, balls, dx, 1.0, B, T)
+        _apply(ix, x, balls, dx, 1.0, B, T, ax)
     tol, max_step = g[ix[G_TOL]], g[ix[G_MAXSTEP]]
     steps = 0
     status = 1
     for it in range(ix[MAXIT] + 1):
-        _poses(g, ix, x, balls, R, r, S)
-        _system(g, ix, x, R, r, S, q, 0, F, LU)
+        _poses(g, ix, x, balls, R, r, S, sc)
+        _system(g, ix, x, R, r, S, q, 0, F, LU, sc)
         err = 0.0
         for i in range(nv):
             fi = abs(F[i])
@@ -679,7 +709,7 @@ def positions(geo, idx, q, ks):
         for i in range(nv):
             big = max(big, abs(dx[i]))
         scale = min(1.0, max_step / max(big, 1e-300))
-        _apply(ix, x, balls, dx, scale, B, T)
+        _apply(ix, x, balls, dx, scale, B, T, ax)
     if status != 0:
         ks[0] = 0.0
         return 1, ix[MAXIT]
@@ -704,21 +734,26 @@ def motion(geo, idx, q, qd, qdd, Rm, r, v, a, w, wd, ks):
     if status != 0:
         return status
     _, _, LU, piv, R, rr, S = _views(ix, ks)
-    xd = np.zeros(nv)
-    xdd = np.empty(nv)
+    sc = _scratch(ix, ks)
+    o = SC_NV + 2 * nv
+    xd = sc[o : o + nv]
+    xdd = sc[o + nv : o + 2 * nv]
+    for i in range(nv):
+        xd[i] = 0.0
     for i in range(ix[NQ]):
         xd[nr + i] = qd[i]
     _lu_solve(LU, piv, xd, nv)
-    V = np.empty((nb, 6))
-    Acc = np.empty((nb, 6))
-    _twists(ix, S, xd, xdd, V, Acc, False)
-    _bias(g, ix, R, rr, V, Acc, xdd)
+    o = SC_NV + 4 * nv
+    V = sc[o : o + 6 * nb].reshape(nb, 6)
+    Acc = sc[o + 6 * nb : o + 12 * nb].reshape(nb, 6)
+    _twists(ix, S, xd, xdd, V, Acc, False, sc)
+    _bias(g, ix, R, rr, V, Acc, xdd, sc)
     for i in range(nr):
         xdd[i] = -xdd[i]
     for i in range(ix[NQ]):
         xdd[nr + i] = qdd[i] - xdd[nr + i]
     _lu_solve(LU, piv, xdd, nv)
-    _twists(ix, S, xd, xdd, V, Acc, True)
+    _twists(ix, S, xd, xdd, V, Acc, True, sc)
     for b in range(nb):
         w0, w1, w2 = V[b, 0], V[b, 1], V[b, 2]
         p0, p1, p2 = rr[b, 0], rr[b, 1], rr[b, 2]
@@ -745,7 +780,7 @@ def com_jacobian(geo, idx, q, body, Jcom, ks):
     ix = idx
     nb, nv, nr, nq = ix[NB], ix[NV], ix[NR], ix[NQ]
     _, _, LU, piv, R, rr, S = _views(ix, ks)
-    xd = np.empty(nv)
+    xd = _scratch(ix, ks)[SC_NV + 2 * nv : SC_NV + 3 * nv]
     anc = ix[ix[O_ANC] : ix[O_ANC] + nb * nv]
     for col in range(nq):
         for i in range(nv):
