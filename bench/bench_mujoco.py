@@ -13,6 +13,12 @@ and computes no loop reactions, so pkmdyn does more work. Measured, best of a fe
   ``ratio_prepared_forward`` to mj_inverse, mj_forward.
 * ``batch_samples_per_s`` (friction converged, tau only) and ``batch_per_mj_inverse`` = samples
   per mj_inverse call time.
+* ``closed_loop``: the paper's closed loop (1 s of the paper circle, or of the machine's default
+  path where it has none; plant 10 kHz velocity Verlet, controller 1 kHz, the three controllers at
+  once: 3 x 10^4 plant steps, ``simulate_compiled``) beside as many MuJoCo ``mj_step`` calls
+  (semi-implicit Euler, one evaluation per step like the plant's Verlet, run by
+  ``mujoco.rollout`` in C on one thread, so that neither side pays Python per step):
+  ``pkmdyn_us_per_step``, ``mj_step_us`` and their ``ratio`` (the issue's target: <= 1).
 * ``newton_steps``: Newton steps per pose of the generic loop closure along the default path,
   warm-started from the previous sample (median, max); None for a closed-form mechanism.
 * ``ratio_inverse``, ``ratio_forward``: pkmdyn time / MuJoCo time (the issue's targets: <= 1).
@@ -49,6 +55,56 @@ def per_call_us(f, n, repeat=5):
     return best / n * 1e6
 
 
+def closed_loop(model, mm, reps: int) -> dict:
+    """The paper's closed loop (see the module docstring) beside as many Euler mj_steps."""
+    import mujoco
+    from mujoco import rollout
+
+    from pkmdyn import sim
+    from pkmdyn.sim.compiled import simulate_compiled
+
+    try:
+        tr = pkmdyn.paper_circle(model, duration=1.0, dt=1e-3)
+    except pkmdyn.PkmdynError:  # a machine without the paper circle: its default path
+        tr = pkmdyn.default_path(model, dt=1e-3).until(1.0)
+    we = model.wrench_ext
+    gains = sim.Gains.from_model(model)
+    names = ("pd", "feedforward_pd", "feedforward_pd_friction")
+    ctrls = [sim.make_controller(c, model, tr, gains=gains, wrench_ext=we) for c in names]
+    plant = sim.true_friction_plant(model)
+    kw = {"wrench_ext": we, "dt_plant": 1e-4, "method": "verlet"}
+    steps = len(ctrls) * round(tr.duration / 1e-4)
+    simulate_compiled(plant, ctrls, tr, **kw)  # load the compiled loop
+    t_pk = np.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        simulate_compiled(plant, ctrls, tr, **kw)
+        t_pk = min(t_pk, time.perf_counter() - t0)
+    mm.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
+    mm.opt.timestep = 1e-4
+    d = mujoco.MjData(mm)
+    if mm.nkey:
+        mujoco.mj_resetDataKeyframe(mm, d, 0)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state = np.zeros((len(ctrls), mujoco.mj_stateSize(mm, spec)))
+    for row in state:
+        mujoco.mj_getState(mm, d, row, spec)
+    ctrl = np.zeros((len(ctrls), steps // len(ctrls), mm.nu))
+    rollout.rollout(mm, d, state, ctrl)
+    t_mj = np.inf
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        rollout.rollout(mm, d, state, ctrl)
+        t_mj = min(t_mj, time.perf_counter() - t0)
+    return {
+        "duration_s": float(tr.duration),
+        "plant_steps": steps,
+        "pkmdyn_us_per_step": t_pk / steps * 1e6,
+        "mj_step_us": t_mj / steps * 1e6,
+        "ratio": t_pk / t_mj,
+    }
+
+
 def newton_steps(model, tr):
     mech = mechanism_for(model)
     if mech.name != "generic":
@@ -76,7 +132,8 @@ def main(quick: bool = False) -> None:
     head = (
         f"{'preset':8} {'mj_inverse':>10} {'inverse':>9} {'ratio':>6} {'mj_forward':>10} "
         f"{'forward':>9} {'ratio':>6} {'prep inv':>8} {'ratio':>6} {'prep fwd':>8} {'ratio':>6} "
-        f"{'batch/s':>9} {'per mj_inv':>10} {'newton':>7}"
+        f"{'batch/s':>9} {'per mj_inv':>10} {'loop/step':>9} {'mj_step':>7} {'ratio':>6} "
+        f"{'newton':>7}"
     )
     print("one pose [µs], pkmdyn friction-converged with every reaction; MuJoCo frictionless")
     print(head)
@@ -122,6 +179,7 @@ def main(quick: bool = False) -> None:
             best = min(best, time.perf_counter() - t0)
         sps = tr.t.size / best
         steps = newton_steps(model, tr)
+        loop = closed_loop(model, mm, reps)
         entry = {
             "mj_inverse_us": mj_inv,
             "mj_forward_us": mj_fwd,
@@ -135,6 +193,7 @@ def main(quick: bool = False) -> None:
             "ratio_prepared_forward": pfwd / mj_fwd,
             "batch_samples_per_s": sps,
             "batch_per_mj_inverse": sps * mj_inv * 1e-6,
+            "closed_loop": loop,
             "newton_steps": steps,
             "mechanism": model.mechanism,
         }
@@ -143,7 +202,9 @@ def main(quick: bool = False) -> None:
         print(
             f"{name:8} {mj_inv:10.2f} {inv:9.1f} {inv / mj_inv:6.1f} {mj_fwd:10.2f} {fwd:9.1f} "
             f"{fwd / mj_fwd:6.1f} {pinv:8.1f} {pinv / mj_inv:6.1f} {pfwd:8.1f} "
-            f"{pfwd / mj_fwd:6.1f} {sps:9.0f} {sps * mj_inv * 1e-6:10.2f} {ns:>7}"
+            f"{pfwd / mj_fwd:6.1f} {sps:9.0f} {sps * mj_inv * 1e-6:10.2f} "
+            f"{loop['pkmdyn_us_per_step']:9.1f} {loop['mj_step_us']:7.2f} {loop['ratio']:6.1f} "
+            f"{ns:>7}"
         )
     OUT.parent.mkdir(parents=True, exist_ok=True)
     OUT.write_text(json.dumps(data, indent=2) + "\n")
