@@ -58,13 +58,11 @@ def _coef_csr(coef, nj, nl, csr):
 
 
 @njit(cache=True)
-def _friction_part(
-    dims, joint_i, coef, kappa, free_i, fric_i, cut_i,
-    centre, s_dir, twist, C_O, E, Ainv, s, rows,
-    fj, g, e, lam_s, tau_s, X, csr,
-):  # fmt: skip
-    """Linear part of the wrenches at O, X (nj, rows), and tau_s (na,) for friction scalars s."""
-    nj, nl, nf, nfree = dims[1], dims[2], dims[3], dims[4]
+def _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g):
+    """The friction scalars' own wrenches at O, fj (nj, 6), and their direct part of the joint
+    wrenches, g (nj, 6): a cut joint carries its own friction, a tree joint minus the cut
+    friction below it."""
+    nj, nf = dims[1], dims[3]
     for j in range(nj):
         for i in range(6):
             fj[j, i] = 0.0
@@ -86,7 +84,6 @@ def _friction_part(
             fj[j, 3] += sf * (c1 * d2 - c2 * d1)
             fj[j, 4] += sf * (c2 * d0 - c0 * d2)
             fj[j, 5] += sf * (c0 * d1 - c1 * d0)
-    # cut joints carry their own friction; a tree joint minus the cut friction below it
     for j in range(nj):
         if joint_i[j, 2] == 0:
             for i in range(6):
@@ -99,6 +96,17 @@ def _friction_part(
                 if kc != 0.0 and joint_i[c, 2] == 0:
                     for i in range(6):
                         g[j, i] -= kc * fj[c, i]
+
+
+@njit(cache=True)
+def _friction_part(
+    dims, joint_i, coef, kappa, free_i, fric_i, cut_i,
+    centre, s_dir, twist, C_O, E, Ainv, s, rows,
+    fj, g, e, lam_s, tau_s, X, csr,
+):  # fmt: skip
+    """Linear part of the wrenches at O, X (nj, rows), and tau_s (na,) for friction scalars s."""
+    nj, nl, nfree = dims[1], dims[2], dims[4]
+    _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g)
     for k in range(nfree):
         j = free_i[k, 0]
         acc = 0.0
@@ -203,6 +211,67 @@ def _friction_map(
             G[j, 0, f] = x0
             G[j, 1, f] = x1
             G[j, 2, f] = x2
+
+
+@njit(cache=True)
+def _friction_lam(
+    dims, joint_i, kappa, free_i, fric_i, centre, s_dir, twist, Ainv, Lam, Tdir, dl, e,
+):  # fmt: skip
+    """The friction scalars' map through the multipliers, for the substitution iteration:
+    Lam (nl, nf) = d lam / d s, Tdir (na, nf) the direct part of d tau / d s (tau_s = Tdir s
+    + B Lam s), and the direct joint-force terms as rows (j, f, c) of ``dl``: joint j gets
+    c s_f d_f [N]. Returns the number of rows of ``dl``.
+
+    The unit wrench of a scalar touches only its joint and, for a cut joint, the tree joints
+    above it, so a column costs a few multiples of nl; the joint forces of a step are then
+    W0 + C Lam s + the direct terms (nl nf + 3 nj nnz), where the explicit (nj, 3, nf) map
+    that Newton needs (:func:`_friction_map`) costs 3 nj nnz per column to build."""
+    nj, nl, nf, nfree = dims[1], dims[2], dims[3], dims[4]
+    nd = 0
+    for f in range(nf):
+        jf = fric_i[f, 0]
+        d0, d1, d2 = s_dir[f, 0], s_dir[f, 1], s_dir[f, 2]
+        if fric_i[f, 2] != 0:
+            u0, u1, u2, u3, u4, u5 = 0.0, 0.0, 0.0, d0, d1, d2
+        else:
+            c0, c1, c2 = centre[jf, 0], centre[jf, 1], centre[jf, 2]
+            u0, u1, u2 = d0, d1, d2
+            u3, u4, u5 = c1 * d2 - c2 * d1, c2 * d0 - c0 * d2, c0 * d1 - c1 * d0
+        jf_cut = joint_i[jf, 2] == 0
+        for m in range(nl):
+            Lam[m, f] = 0.0
+        r = 0
+        for k in range(nfree):
+            j = free_i[k, 0]
+            ck = 0.0
+            if j == jf:
+                if not jf_cut:
+                    ck = -1.0
+            elif jf_cut and joint_i[j, 2] != 0:
+                ck = -kappa[j, jf]
+            if ck == 0.0:
+                ek = 0.0
+            else:
+                ek = ck * (
+                    twist[k, 0] * u0 + twist[k, 1] * u1 + twist[k, 2] * u2
+                    + twist[k, 3] * u3 + twist[k, 4] * u4 + twist[k, 5] * u5
+                )  # fmt: skip
+            a = free_i[k, 3]
+            if a >= 0:
+                Tdir[a, f] = ek
+            else:
+                if ek != 0.0:
+                    for m in range(nl):
+                        Lam[m, f] -= Ainv[m, r] * ek
+                r += 1
+        if jf_cut and fric_i[f, 2] == 0:  # a force on a cut joint: it and the tree above it
+            dl[nd, 0], dl[nd, 1], dl[nd, 2] = jf, f, 1.0
+            nd += 1
+            for j in range(nj):
+                if joint_i[j, 2] != 0 and kappa[j, jf] != 0.0:
+                    dl[nd, 0], dl[nd, 1], dl[nd, 2] = j, f, -kappa[j, jf]
+                    nd += 1
+    return nd
 
 
 @njit(cache=True)
@@ -341,6 +410,10 @@ def solve_sample(
     o += na * nf
     csr = wk[o : o + nj + 1 + 2 * nj * nl]
     o += nj + 1 + 2 * nj * nl
+    Lam = wk[o : o + nl * nf].reshape(nl, nf)
+    o += nl * nf
+    dterm = wk[o : o + nf * (nj + 1) * 3].reshape(nf * (nj + 1), 3)
+    o += nf * (nj + 1) * 3
     _coef_csr(coef, nj, nl, csr)
     info[0] = 1
     info[1] = STATUS_OK
@@ -624,11 +697,18 @@ def solve_sample(
         for j in range(nj):
             F[j, 0], F[j, 1], F[j, 2] = W0[j, 0], W0[j, 1], W0[j, 2]
             load[j] = math.sqrt(F[j, 0] * F[j, 0] + F[j, 1] * F[j, 1] + F[j, 2] * F[j, 2])
-        # tau_s = T s, joint forces W0 + G s: the friction iteration costs nf (na + 3 nj)
-        _friction_map(
-            dims, joint_i, coef, kappa, free_i, fric_i, centre, s_dir, twist, C_O, E, Ainv,
-            T, G, e, lam_s, csr,
-        )  # fmt: skip
+        # Newton needs the explicit map (tau_s = T s, joint forces W0 + G s); substitution
+        # goes through the multipliers (lam_s = Lam s, T holding the direct part)
+        nd = 0
+        if newton:
+            _friction_map(
+                dims, joint_i, coef, kappa, free_i, fric_i, centre, s_dir, twist, C_O, E, Ainv,
+                T, G, e, lam_s, csr,
+            )  # fmt: skip
+        else:
+            nd = _friction_lam(
+                dims, joint_i, kappa, free_i, fric_i, centre, s_dir, twist, Ainv, Lam, T, dterm, e
+            )
         done = False
         done_eng = eng_tol <= 0.0
         it = 2
@@ -684,12 +764,30 @@ def solve_sample(
             else:
                 for f in range(nf):
                     s[f] = s_new[f]
+            if not newton:
+                for m_ in range(nl):
+                    acc = 0.0
+                    for f in range(nf):
+                        acc += Lam[m_, f] * s[f]
+                    lam_s[m_] = acc
+                for k in range(nfree):
+                    ai = free_i[k, 3]
+                    if ai >= 0:
+                        acc = 0.0
+                        for f in range(nf):
+                            acc += T[ai, f] * s[f]
+                        for m_ in range(nl):
+                            acc += E[k, m_] * lam_s[m_]
+                        tau_s[ai] = acc
             change = 0.0
             big = 0.0
             for i in range(na):
-                acc = 0.0
-                for f in range(nf):
-                    acc += T[i, f] * s[f]
+                if newton:
+                    acc = 0.0
+                    for f in range(nf):
+                        acc += T[i, f] * s[f]
+                else:
+                    acc = tau_s[i]
                 tn = tau0[i] + acc
                 dt = abs(tn - mon[i])
                 if dt > change:
@@ -701,12 +799,29 @@ def solve_sample(
                 x0 = W0[j, 0]
                 x1 = W0[j, 1]
                 x2 = W0[j, 2]
-                for f in range(nf):
-                    sf = s[f]
-                    x0 += G[j, 0, f] * sf
-                    x1 += G[j, 1, f] * sf
-                    x2 += G[j, 2, f] * sf
+                if newton:
+                    for f in range(nf):
+                        sf = s[f]
+                        x0 += G[j, 0, f] * sf
+                        x1 += G[j, 1, f] * sf
+                        x2 += G[j, 2, f] * sf
+                else:
+                    for p_ in range(int(csr[j]), int(csr[j + 1]), 2):
+                        m_ = int(csr[p_])
+                        lm = csr[p_ + 1] * lam_s[m_]
+                        x0 += C_O[0, m_] * lm
+                        x1 += C_O[1, m_] * lm
+                        x2 += C_O[2, m_] * lm
                 F[j, 0], F[j, 1], F[j, 2] = x0, x1, x2
+            if not newton:
+                for p_ in range(nd):
+                    j = int(dterm[p_, 0])
+                    f = int(dterm[p_, 1])
+                    cs = dterm[p_, 2] * s[f]
+                    F[j, 0] += cs * s_dir[f, 0]
+                    F[j, 1] += cs * s_dir[f, 1]
+                    F[j, 2] += cs * s_dir[f, 2]
+            for j in range(nj):
                 load[j] = math.sqrt(F[j, 0] * F[j, 0] + F[j, 1] * F[j, 1] + F[j, 2] * F[j, 2])
             if not done_eng and change < eng_tol:
                 done_eng = True
@@ -723,11 +838,20 @@ def solve_sample(
             info[1] = STATUS_NOT_CONVERGED
     # ---- outputs
     if use_friction:
-        if want_W:
+        if want_W and newton:
             _friction_part(
                 dims, joint_i, coef, kappa, free_i, fric_i, cut_i, centre, s_dir, twist,
                 C_O, E, Ainv, s, 6, fj, g, e, lam_s, tau_s, X, csr,
             )  # fmt: skip
+        elif want_W:  # lam_s = Lam s of the last step
+            _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g)
+            for j in range(nj):
+                for i in range(6):
+                    acc = g[j, i]
+                    for p_ in range(int(csr[j]), int(csr[j + 1]), 2):
+                        m_ = int(csr[p_])
+                        acc += csr[p_ + 1] * C_O[i, m_] * lam_s[m_]
+                    X[j, i] = acc
         # the forces of the last iterate (the same whichever outputs are asked for)
         for i in range(na):
             tau_out[i] = mon[i]

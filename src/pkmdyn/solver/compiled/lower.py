@@ -155,6 +155,8 @@ def workspace_size(nb: int, nj: int, nl: int, nf: int, nfree: int, na: int) -> i
         + nj * 6  # X (friction part of the wrenches)
         + na * nf  # T (friction scalars -> actuator forces)
         + (nj + 1 + 2 * nj * nl)  # nonzero cut coefficients per joint (CSR)
+        + nl * nf  # Lam (friction scalars -> multipliers)
+        + nf * (nj + 1) * 3  # direct joint-force terms of the friction scalars
         + 16
     )
 
