@@ -3,11 +3,12 @@
 The same equations as :func:`pkmdyn.solver.solve_forward` with the spanning-tree elimination
 (:class:`pkmdyn.solver.tree.TreeLinear` with ``tau_known`` and ``K``): the actuator forces are
 known, the unknowns are the cut-joint multipliers and the generalised accelerations qdd; each
-body's inertial wrench is ``K_b qdd`` plus its value at qdd = 0. The joint forces and qdd are
-affine in the friction scalars s (F = F0 + G s, qdd = m0 + ms s, built once per sample), and the
-friction fixed point s = law(|F(s)|, rates) is solved by Newton's method (default, as the numpy
-path) or substitution with the numpy path's stopping rule on qdd. All quantities SI, base
-frame; wrenches (F; M).
+body's inertial wrench is ``K_b qdd`` plus its value at qdd = 0. The multipliers and qdd are
+affine in the friction scalars s (X = X0 + Xs s, built once per sample; the joint forces follow
+from X, and Newton's matrix from the loads' gradients through Xs), and the friction fixed point
+s = law(|F(s)|, rates) is solved by Newton's method (default, as the numpy path) or
+substitution with the numpy path's stopping rule on qdd. All quantities SI, base frame;
+wrenches (F; M).
 
 Arguments: the arrays of :meth:`pkmdyn.solver.compiled.lower.Lowered.args`, then those of
 :func:`forward_arrays` (friction incidence and options), one sample's body motion at
@@ -64,7 +65,7 @@ def forward_workspace_size(dims) -> int:
         + nf * 6  # fO
         + nfree * nf  # A
         + nu * nf  # Xs
-        + nj * 3 * nf  # G
+        + nf + nq + nu  # h (a row of the Newton matrix), its qdd part, Xs s
         + nj * 3  # F
         + nj  # load
         + nf * 3  # s_new, rhs, dphi
@@ -277,8 +278,12 @@ def forward_sample(
     o += nfree * nf
     Xs = wk[o : o + nu * nf].reshape(nu, nf)
     o += nu * nf
-    G = wk[o : o + nj * 3 * nf].reshape(nj, 3, nf)
-    o += nj * 3 * nf
+    h = wk[o : o + nf]
+    o += nf
+    hq = wk[o : o + nq]
+    o += nq
+    Xsol = wk[o : o + nu]
+    o += nu
     F = wk[o : o + nj * 3].reshape(nj, 3)
     o += nj * 3
     load = wk[o : o + nj]
@@ -555,30 +560,9 @@ def forward_sample(
                 k = int(piv[p_])
                 acc += Einv[u_, k] * Am[k, f]
             Xs[u_, f] = -acc
-    # G = d(joint forces)/ds (loops ordered so that the sparse incidence is tested once)
-    for j in range(nj):
-        for i in range(3):
-            for f in range(nf):
-                acc = gsel[j, f] * fO[f, i]
-                for q_ in range(nq):
-                    acc += WX[j, i, q_] * Xs[nl + q_, f]
-                G[j, i, f] = acc
-        for m_ in range(nl):
-            cm = coef[j, m_]
-            if cm != 0.0:
-                for i in range(3):
-                    ci = cm * C_O[i, m_]
-                    for f in range(nf):
-                        G[j, i, f] += ci * Xs[m_, f]
-
-    # ---- friction fixed point from the warm start s
-    for j in range(nj):
-        for i in range(3):
-            acc = F0[j, i]
-            for f in range(nf):
-                acc += G[j, i, f] * s[f]
-            F[j, i] = acc
-        load[j] = math.sqrt(F[j, 0] * F[j, 0] + F[j, 1] * F[j, 1] + F[j, 2] * F[j, 2])
+    # ---- friction fixed point from the warm start s; the joint forces are
+    # F = F0 + gsel fO s + C Xs_lam s + WX Xs_q s, never as an explicit (nj, 3, nf) map
+    _forces(dims, coef, C_O, WX, gsel, fO, F0, Xs, s, Xsol, F, load)
     for i in range(na):
         acc = X0[nl + i]
         for f in range(nf):
@@ -599,12 +583,15 @@ def forward_sample(
                 F[j, 0] /= nrm
                 F[j, 1] /= nrm
                 F[j, 2] /= nrm
+            last = -1
             for f in range(nf):
                 j = fric_i[f, 0]
+                if j != last:  # h = (F_j / |F_j|) . dF_j/ds, once per joint
+                    _load_gradient(dims, j, coef, C_O, WX, gsel, fO, Xs, F, hq, h)
+                    last = j
                 sl = slope[f]
                 for f2 in range(nf):
-                    dl = F[j, 0] * G[j, 0, f2] + F[j, 1] * G[j, 1, f2] + F[j, 2] * G[j, 2, f2]
-                    jac[f, f2] = (1.0 if f == f2 else 0.0) - sl * dl
+                    jac[f, f2] = (1.0 if f == f2 else 0.0) - sl * h[f2]
             _solve_inplace(jac, rhs, nf)
             for f in range(nf):
                 s[f] += rhs[f]
@@ -627,19 +614,73 @@ def forward_sample(
             done = True
             info[0] = it
             break
-        for j in range(nj):
-            for i in range(3):
-                acc = F0[j, i]
-                for f in range(nf):
-                    acc += G[j, i, f] * s[f]
-                F[j, i] = acc
-            load[j] = math.sqrt(F[j, 0] * F[j, 0] + F[j, 1] * F[j, 1] + F[j, 2] * F[j, 2])
+        _forces(dims, coef, C_O, WX, gsel, fO, F0, Xs, s, Xsol, F, load)
         it += 1
     if not done:
         info[0] = max_iter
         info[1] = STATUS_NOT_CONVERGED
     for i in range(nq):
         qdd_out[i] = mon[i]
+
+
+@njit(cache=True)
+def _forces(dims, coef, C_O, WX, gsel, fO, F0, Xs, s, Xsol, F, load):
+    """Joint forces F (nj, 3) [N] and their magnitudes ``load`` at friction scalars s, with
+    Xsol = Xs s (the multipliers' and accelerations' friction part)."""
+    nj, nl, nf, na = dims[1], dims[2], dims[3], dims[5]
+    nq = na
+    for u_ in range(nl + nq):
+        acc = 0.0
+        for f in range(nf):
+            acc += Xs[u_, f] * s[f]
+        Xsol[u_] = acc
+    for j in range(nj):
+        x0, x1, x2 = F0[j, 0], F0[j, 1], F0[j, 2]
+        for f in range(nf):
+            gs = gsel[j, f]
+            if gs != 0.0:
+                gs *= s[f]
+                x0 += gs * fO[f, 0]
+                x1 += gs * fO[f, 1]
+                x2 += gs * fO[f, 2]
+        for q_ in range(nq):
+            xq = Xsol[nl + q_]
+            x0 += WX[j, 0, q_] * xq
+            x1 += WX[j, 1, q_] * xq
+            x2 += WX[j, 2, q_] * xq
+        for m_ in range(nl):
+            cm = coef[j, m_]
+            if cm != 0.0:
+                xm = cm * Xsol[m_]
+                x0 += C_O[0, m_] * xm
+                x1 += C_O[1, m_] * xm
+                x2 += C_O[2, m_] * xm
+        F[j, 0], F[j, 1], F[j, 2] = x0, x1, x2
+        load[j] = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+
+
+@njit(cache=True)
+def _load_gradient(dims, j, coef, C_O, WX, gsel, fO, Xs, Fhat, hq, h):
+    """h (nf,) = Fhat_j . dF_j/ds, the gradient of joint j's load in the friction scalars
+    (Fhat: the unit joint forces), through Xs rather than an explicit map."""
+    nl, nf, na = dims[2], dims[3], dims[5]
+    n0, n1, n2 = Fhat[j, 0], Fhat[j, 1], Fhat[j, 2]
+    for q_ in range(na):
+        hq[q_] = n0 * WX[j, 0, q_] + n1 * WX[j, 1, q_] + n2 * WX[j, 2, q_]
+    for f in range(nf):
+        acc = 0.0
+        gs = gsel[j, f]
+        if gs != 0.0:
+            acc = gs * (n0 * fO[f, 0] + n1 * fO[f, 1] + n2 * fO[f, 2])
+        for q_ in range(na):
+            acc += hq[q_] * Xs[nl + q_, f]
+        h[f] = acc
+    for m_ in range(nl):
+        cm = coef[j, m_]
+        if cm != 0.0:
+            hm = cm * (n0 * C_O[0, m_] + n1 * C_O[1, m_] + n2 * C_O[2, m_])
+            for f in range(nf):
+                h[f] += hm * Xs[m_, f]
 
 
 @njit(cache=True)
