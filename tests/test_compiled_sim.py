@@ -107,7 +107,9 @@ def test_simulate_compiled_matches_numpy(closed_loop, method, noise):
     for f in ("q", "qd", "tau"):
         assert _rel(getattr(got, f), getattr(ref, f)) <= RTOL_SIM, f
     assert got.dt_plant == ref.dt_plant and got.method == method
-    assert abs(got.plant_iterations - ref.plant_iterations) <= 1
+    # the compiled Newton keeps its factorisation for cheaper chord steps while they contract
+    # fast, so it may take a few more (never many more, nor fewer) steps than the numpy path's
+    assert ref.plant_iterations - 1 <= got.plant_iterations <= 2 * ref.plant_iterations
     # the loop is closed (feedback acts): tau differs between the controllers
     assert np.abs(got.tau[0] - got.tau[2]).max() > 1.0
 

@@ -36,7 +36,9 @@ class SimulationResult:
     dt_plant : float
         Plant step [s].
     plant_iterations : int
-        Most friction iterations the plant used in one evaluation.
+        Most friction iterations the plant used in one evaluation (the compiled backend
+        counts the chord steps that reuse a Newton factorisation too, so its count can be
+        higher than the numpy backend's for the same result).
     coordinates, coordinate_units : tuple of str
         Names and units of q.
     tau_applied : ndarray (C, K, na) or None

@@ -183,9 +183,14 @@ def _invert(M, Minv, n, piv):
     return norm_a * norm_i
 
 
-@njit(cache=True, error_model="numpy")
-def _solve_inplace(M, b, n):
-    """b <- M^-1 b by Gaussian elimination with partial pivoting (M overwritten)."""
+#: a kept Newton factorisation is refreshed when a step is not this many times smaller than the
+#: one before (the contraction of the chord steps)
+CHORD_RATE = 0.1
+
+
+@njit(cache=True)
+def _lu_factor(M, piv, n):
+    """M <- its LU factors with partial pivoting (row swaps in piv, as floats)."""
     for col in range(n):
         best = col
         bv = abs(M[col, col])
@@ -193,26 +198,40 @@ def _solve_inplace(M, b, n):
             if abs(M[i, col]) > bv:
                 bv = abs(M[i, col])
                 best = i
+        piv[col] = best
         if best != col:
             for i in range(n):
                 t = M[col, i]
                 M[col, i] = M[best, i]
                 M[best, i] = t
-            t = b[col]
-            b[col] = b[best]
-            b[best] = t
         pv = M[col, col]
         for i in range(col + 1, n):
             fct = M[i, col] / pv
+            M[i, col] = fct
             if fct != 0.0:
-                for k in range(col, n):
+                for k in range(col + 1, n):
                     M[i, k] -= fct * M[col, k]
-                b[i] -= fct * b[col]
+
+
+@njit(cache=True)
+def _lu_solve(LU, piv, b, n):
+    """b <- M^-1 b with the factors of :func:`_lu_factor`."""
+    for col in range(n):
+        p = int(piv[col])
+        if p != col:
+            t = b[col]
+            b[col] = b[p]
+            b[p] = t
+    for i in range(n):
+        acc = b[i]
+        for k in range(i):
+            acc -= LU[i, k] * b[k]
+        b[i] = acc
     for i in range(n - 1, -1, -1):
         acc = b[i]
         for k in range(i + 1, n):
-            acc -= M[i, k] * b[k]
-        b[i] = acc / M[i, i]
+            acc -= LU[i, k] * b[k]
+        b[i] = acc / LU[i, i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -292,7 +311,8 @@ def forward_sample(
     o += nf
     rhs = wk[o : o + nf]
     o += nf
-    o += nf  # spare (dphi)
+    jpiv = wk[o : o + nf]  # pivots of the factorised Newton matrix
+    o += nf
     jac = wk[o : o + nf * nf].reshape(nf, nf)
     o += nf * nf
     mon = wk[o : o + na]
@@ -570,10 +590,22 @@ def forward_sample(
         mon[i] = acc
     done = False
     it = 2
+    # Newton's matrix is factorised at the first step and kept while the steps contract fast
+    # (each step at least CHORD_RATE times smaller than the one before), refreshed otherwise:
+    # the load directions, all it depends on within a pose, barely turn as friction builds up
+    refresh = True
+    prev_change = math.inf
     while it <= max_iter:
         for f in range(nf):
             s_new[f] = slope[f] * load[fric_i[f, 0]] + offset[f]
-        if newton:
+        if newton and not refresh:
+            for f in range(nf):
+                rhs[f] = s_new[f] - s[f]
+            _lu_solve(jac, jpiv, rhs, nf)
+            for f in range(nf):
+                s[f] += rhs[f]
+        elif newton:
+            refresh = False
             for f in range(nf):
                 rhs[f] = s_new[f] - s[f]
             for j in range(nj):
@@ -592,7 +624,8 @@ def forward_sample(
                 sl = slope[f]
                 for f2 in range(nf):
                     jac[f, f2] = (1.0 if f == f2 else 0.0) - sl * h[f2]
-            _solve_inplace(jac, rhs, nf)
+            _lu_factor(jac, jpiv, nf)
+            _lu_solve(jac, jpiv, rhs, nf)
             for f in range(nf):
                 s[f] += rhs[f]
         else:
@@ -614,6 +647,9 @@ def forward_sample(
             done = True
             info[0] = it
             break
+        if change > CHORD_RATE * prev_change:
+            refresh = True
+        prev_change = change
         _forces(dims, coef, C_O, WX, gsel, fO, F0, Xs, s, Xsol, F, load)
         it += 1
     if not done:
