@@ -313,3 +313,37 @@ def test_stewart_compiled_kinematics_agree(stewart, friction):
         _close_tau(fast.forward(tr.q[k], tr.qd[k], ref_tau[k], we, friction=friction), ref_qdd[k])
     # independent of the numpy forward path: the forward solve inverts the inverse one
     assert np.abs(qdd - tr.qdd).max() <= 1e-9 * np.abs(tr.qdd).max()
+
+
+def test_workspace_view_is_the_reshaped_slice_and_refuses_outside_its_buffer():
+    """pkmdyn._jit.view (the kernels' cheap reshape): the same elements, shape and strides as
+    ``a[o : o + n].reshape(shape)``, sharing memory, for float and int buffers; IndexError for a
+    view past the end or before the start."""
+    from pkmdyn._jit import njit, view
+
+    @njit
+    def views(a, b):
+        x = view(a, 3, (2, 4))
+        y = view(a, 11, (2, 3, 2))
+        z = view(b, 1, (3, 2))
+        x[1, 2] = -1.0
+        return x.copy(), y.copy(), z.copy(), x.strides, y.strides, z.strides
+
+    @njit
+    def past(a, o, n):
+        return view(a, o, (n, 2)).shape[0]
+
+    a = np.arange(30.0)
+    b = np.arange(10, dtype=np.int64)
+    ref = a.copy()
+    x, y, z, sx, sy, sz = views(a, b)
+    ref[3 + 6] = -1.0
+    np.testing.assert_array_equal(a, ref)  # the write went to a[3 + 1 * 4 + 2]
+    np.testing.assert_array_equal(x, ref[3:11].reshape(2, 4))
+    np.testing.assert_array_equal(y, ref[11:23].reshape(2, 3, 2))
+    np.testing.assert_array_equal(z, b[1:7].reshape(3, 2))
+    assert (sx, sy, sz) == ((32, 8), (48, 16, 8), (16, 8))
+    assert past(a, 26, 2) == 2  # ends exactly at the end
+    for o, n in ((27, 2), (-1, 1), (0, 16)):
+        with pytest.raises(IndexError, match="outside its buffer"):
+            past(a, o, n)

@@ -21,9 +21,13 @@ import os
 from pathlib import Path
 
 import numba
-from numba import get_num_threads, prange
+from numba import get_num_threads, prange, types
+from numba.core import cgutils
+from numba.core.imputils import impl_ret_borrowed
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
-__all__ = ["CACHE_DIR", "get_num_threads", "njit", "prange"]
+__all__ = ["CACHE_DIR", "get_num_threads", "njit", "prange", "view"]
 
 _ROOT = Path(__file__).resolve().parent
 
@@ -50,3 +54,50 @@ def _cache_dir() -> Path:
 CACHE_DIR = _cache_dir()
 if not os.environ.get("NUMBA_CACHE_DIR"):  # a user's own choice wins
     numba.config.CACHE_DIR = str(CACHE_DIR)
+
+
+@intrinsic
+def _c_view(typingctx, arr, start, shape):
+    """The C-ordered array of ``shape`` that starts at element ``start`` of the 1-D C-contiguous
+    ``arr`` and shares its memory (no bounds check: see :func:`view`)."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and arr.layout == "C"):
+        return None
+    if not (isinstance(shape, types.UniTuple) and isinstance(shape.dtype, types.Integer)):
+        return None
+    ndim = shape.count
+    ret = types.Array(arr.dtype, ndim, "C")
+
+    def codegen(context, builder, sig, args):
+        a = make_array(sig.args[0])(context, builder, args[0])
+        intp = context.get_value_type(types.intp)
+        dims = [builder.sext(d, intp) if d.type.width < intp.width else d
+                for d in cgutils.unpack_tuple(builder, args[2])]  # fmt: skip
+        size = context.get_abi_sizeof(context.get_data_type(sig.args[0].dtype))
+        itemsize = context.get_constant(types.intp, size)
+        strides = [itemsize] * ndim
+        for i in range(ndim - 2, -1, -1):
+            strides[i] = builder.mul(strides[i + 1], dims[i + 1])
+        off = args[1]
+        if off.type.width < intp.width:
+            off = builder.sext(off, intp)
+        out = make_array(ret)(context, builder)
+        populate_array(
+            out, data=builder.gep(a.data, [off]), shape=dims, strides=strides,
+            itemsize=itemsize, meminfo=a.meminfo, parent=a.parent,
+        )  # fmt: skip
+        return impl_ret_borrowed(context, builder, ret, out._getvalue())
+
+    return ret(arr, start, shape), codegen
+
+
+@numba.njit(cache=True, inline="always")
+def view(a, start, shape):
+    """``a[start : start + prod(shape)].reshape(shape)`` for a 1-D C-contiguous ``a``, without
+    the cost of numba's general reshape (~17 ns, as much as a few dozen flops; the kernels carve
+    their workspaces into dozens of such views per sample). IndexError outside ``a``."""
+    n = 1
+    for d in shape:
+        n *= d
+    if start < 0 or start + n > a.shape[0]:
+        raise IndexError("pkmdyn: a workspace view outside its buffer")
+    return _c_view(a, start, shape)

@@ -47,7 +47,7 @@ OUTPUTS = ("tau", "all")
 
 
 try:  # the compiled backend is optional: without numba only backend="numpy" works
-    from .._jit import get_num_threads, njit, prange
+    from .._jit import get_num_threads, njit, prange, view
     from ..mechanisms.generic import kernel as _generic_k
     from ..mechanisms.six_ups import kernels as _six_ups_k
     from ..mechanisms.ups_up import kernels as _ups_up_k
@@ -148,12 +148,12 @@ if HAVE_NUMBA:
         """Compiled kinematics (mechanism ``kind``) and the reaction solve of one sample,
         workspace given."""
         nb = dims[0]
-        Rm = mot[: nb * 9].reshape(nb, 3, 3)
-        r = mot[nb * 9 : nb * 12].reshape(nb, 3)
-        v = mot[nb * 12 : nb * 15].reshape(nb, 3)
-        a = mot[nb * 15 : nb * 18].reshape(nb, 3)
-        w = mot[nb * 18 : nb * 21].reshape(nb, 3)
-        wd = mot[nb * 21 : nb * 24].reshape(nb, 3)
+        Rm = view(mot, 0, (nb, 3, 3))
+        r = view(mot, nb * 9, (nb, 3))
+        v = view(mot, nb * 12, (nb, 3))
+        a = view(mot, nb * 15, (nb, 3))
+        w = view(mot, nb * 18, (nb, 3))
+        wd = view(mot, nb * 21, (nb, 3))
         st = _kin_motion(kind, geo, idx, q, qd, qdd, Rm, r, v, a, w, wd, mot[nb * 24 :])
         if st != 0:
             info[1] = KIN_STATUS + st
@@ -183,12 +183,12 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
         kinematics state) scratch; s (nf,) warm start in, solution out."""
         nb = dims[0]
         n = q.shape[0]
-        Rm = mot[: nb * 9].reshape(nb, 3, 3)
-        r = mot[nb * 9 : nb * 12].reshape(nb, 3)
-        v = mot[nb * 12 : nb * 15].reshape(nb, 3)
-        a = mot[nb * 15 : nb * 18].reshape(nb, 3)
-        w = mot[nb * 18 : nb * 21].reshape(nb, 3)
-        wd = mot[nb * 21 : nb * 24].reshape(nb, 3)
+        Rm = view(mot, 0, (nb, 3, 3))
+        r = view(mot, nb * 9, (nb, 3))
+        v = view(mot, nb * 12, (nb, 3))
+        a = view(mot, nb * 15, (nb, 3))
+        w = view(mot, nb * 18, (nb, 3))
+        wd = view(mot, nb * 21, (nb, 3))
         zero = mot[nb * 24 : nb * 24 + n]
         for i in range(n):
             zero[i] = 0.0
@@ -281,7 +281,7 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
         n = q.shape[0]
         ml = nb * 48 + 2 * n + _ks_size(kind, idx)
         mot = work[:ml]
-        Jcom = work[ml : ml + nb * 6 * n].reshape(nb, 6, n)
+        Jcom = view(work, ml, (nb, 6, n))
         wk = work[ml + nb * 6 * n :]
         if flags & 8:
             for i in range(s.shape[0]):

@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ..._jit import njit
+from ..._jit import njit, view
 
 __all__ = ["IX", "STATUS", "com_jacobian", "motion", "params", "state_size"]
 
@@ -198,10 +198,10 @@ def _poses(g, ix, x, balls, R, r, S, sc):
     """Body poses R (nb, 3, 3), r (nb, 3) and current screws S (nv, 6) at (x, balls)."""
     nb = ix[NB]
     o = SC_POSES
-    Rj = sc[o : o + 9].reshape(3, 3)
-    Rk = sc[o + 9 : o + 18].reshape(3, 3)
-    T = sc[o + 18 : o + 27].reshape(3, 3)
-    Rp = sc[o + 27 : o + 36].reshape(3, 3)
+    Rj = view(sc, o, (3, 3))
+    Rk = view(sc, o + 9, (3, 3))
+    T = view(sc, o + 18, (3, 3))
+    Rp = view(sc, o + 27, (3, 3))
     rp = sc[o + 36 : o + 39]
     dj = sc[o + 39 : o + 42]
     ax = sc[o + 42 : o + 45]
@@ -289,10 +289,10 @@ def _euler(Rb, e, phi, Einv, sc):
     phi[0] = math.atan2(-eps * Rb[j, k], Rb[k, k])
     phi[2] = math.atan2(-eps * Rb[i, j], Rb[i, i])
     o = SC_EULER
-    E = sc[o : o + 9].reshape(3, 3)
-    A0 = sc[o + 9 : o + 18].reshape(3, 3)
-    A1 = sc[o + 18 : o + 27].reshape(3, 3)
-    A01 = sc[o + 27 : o + 36].reshape(3, 3)
+    E = view(sc, o, (3, 3))
+    A0 = view(sc, o + 9, (3, 3))
+    A1 = view(sc, o + 18, (3, 3))
+    A01 = view(sc, o + 27, (3, 3))
     ei = sc[o + 36 : o + 39]
     ej = sc[o + 39 : o + 42]
     for m in range(3):
@@ -392,7 +392,7 @@ def _system(g, ix, x, R, r, S, target, mode, F, A, sc):
         _row(A, i, cq, S, anc, p, nv, True)
     n = ix[NQ] if mode == 0 else ix[NA]
     phi = sc[SC_PHI : SC_PHI + 3]
-    Einv = sc[SC_PHI + 3 : SC_PHI + 12].reshape(3, 3)
+    Einv = view(sc, SC_PHI + 3, (3, 3))
     e = ix[ix[O_EULER] : ix[O_EULER] + 3]
     for i in range(n):
         row = nr + i
@@ -541,7 +541,7 @@ def _bias(g, ix, R, r, V, Acc, b, sc):
                 + N0 * G0 + N1 * G1 + N2 * G2
             )  # fmt: skip
     phi = sc[SC_PHI : SC_PHI + 3]
-    Einv = sc[SC_PHI + 3 : SC_PHI + 12].reshape(3, 3)
+    Einv = view(sc, SC_PHI + 3, (3, 3))
     e = ix[ix[O_EULER] : ix[O_EULER] + 3]
     for i in range(ix[NQ]):
         kind = ix[ix[O_QKIND] + i]
@@ -584,17 +584,17 @@ def _views(ix, ks):
     o = 1
     x = ks[o : o + nv]
     o += nv
-    balls = ks[o : o + 9 * nball].reshape(nball, 3, 3)
+    balls = view(ks, o, (nball, 3, 3))
     o += 9 * nball
-    LU = ks[o : o + nv * nv].reshape(nv, nv)
+    LU = view(ks, o, (nv, nv))
     o += nv * nv
     piv = ks[o : o + nv]
     o += nv
-    R = ks[o : o + 9 * nb].reshape(nb, 3, 3)
+    R = view(ks, o, (nb, 3, 3))
     o += 9 * nb
-    r = ks[o : o + 3 * nb].reshape(nb, 3)
+    r = view(ks, o, (nb, 3))
     o += 3 * nb
-    S = ks[o : o + 6 * nv].reshape(nv, 6)
+    S = view(ks, o, (nv, 6))
     return x, balls, LU, piv, R, r, S
 
 
@@ -661,8 +661,8 @@ def positions(geo, idx, q, ks):
     sc = _scratch(ix, ks)
     F = sc[SC_NV : SC_NV + nv]
     dx = sc[SC_NV + nv : SC_NV + 2 * nv]
-    B = sc[SC_BT : SC_BT + 9].reshape(3, 3)
-    T = sc[SC_BT + 9 : SC_BT + 18].reshape(3, 3)
+    B = view(sc, SC_BT, (3, 3))
+    T = view(sc, SC_BT + 9, (3, 3))
     ax = sc[SC_AX : SC_AX + 3]
     if cold:
         for k in range(nv):
@@ -744,8 +744,8 @@ def motion(geo, idx, q, qd, qdd, Rm, r, v, a, w, wd, ks):
         xd[nr + i] = qd[i]
     _lu_solve(LU, piv, xd, nv)
     o = SC_NV + 4 * nv
-    V = sc[o : o + 6 * nb].reshape(nb, 6)
-    Acc = sc[o + 6 * nb : o + 12 * nb].reshape(nb, 6)
+    V = view(sc, o, (nb, 6))
+    Acc = view(sc, o + 6 * nb, (nb, 6))
     _twists(ix, S, xd, xdd, V, Acc, False, sc)
     _bias(g, ix, R, rr, V, Acc, xdd, sc)
     for i in range(nr):

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-from ..._jit import njit, prange
+from ..._jit import njit, prange, view
 from ...errors import ModelError
 from .kernels import _law_pair, _Rget, _vget
 
@@ -253,17 +253,17 @@ def forward_sample(
     eps = fopts[5]
     # ---- carve the workspace (see forward_workspace_size)
     o = 0
-    R0 = wk[o : o + nb * 6].reshape(nb, 6)
+    R0 = view(wk, o, (nb, 6))
     o += nb * 6
-    com = wk[o : o + nb * 3].reshape(nb, 3)
+    com = view(wk, o, (nb, 3))
     o += nb * 3
-    centre = wk[o : o + nj * 3].reshape(nj, 3)
+    centre = view(wk, o, (nj, 3))
     o += nj * 3
-    w_rel = wk[o : o + nj * 3].reshape(nj, 3)
+    w_rel = view(wk, o, (nj, 3))
     o += nj * 3
-    v_rel = wk[o : o + nj * 3].reshape(nj, 3)
+    v_rel = view(wk, o, (nj, 3))
     o += nj * 3
-    s_dir = wk[o : o + nf * 3].reshape(nf, 3)
+    s_dir = view(wk, o, (nf, 3))
     o += nf * 3
     rates = wk[o : o + nf]
     o += nf
@@ -271,31 +271,31 @@ def forward_sample(
     o += nf
     offset = wk[o : o + nf]
     o += nf
-    twist = wk[o : o + nfree * 6].reshape(nfree, 6)
+    twist = view(wk, o, (nfree, 6))
     o += nfree * 6
-    C_O = wk[o : o + 6 * nl].reshape(6, nl)
+    C_O = view(wk, o, (6, nl))
     o += 6 * nl
-    Wc = wk[o : o + nj * 6].reshape(nj, 6)
+    Wc = view(wk, o, (nj, 6))
     o += nj * 6
-    KO = wk[o : o + nb * 6 * nq].reshape(nb, 6, nq)
+    KO = view(wk, o, (nb, 6, nq))
     o += nb * 6 * nq
-    WX = wk[o : o + nj * 6 * nq].reshape(nj, 6, nq)
+    WX = view(wk, o, (nj, 6, nq))
     o += nj * 6 * nq
-    E = wk[o : o + nfree * nu].reshape(nfree, nu)
+    E = view(wk, o, (nfree, nu))
     o += nfree * nu
-    Einv = wk[o : o + nfree * nu].reshape(nu, nfree)
+    Einv = view(wk, o, (nu, nfree))
     o += nfree * nu
     E0 = wk[o : o + nfree]
     o += nfree
     X0 = wk[o : o + nu]
     o += nu
-    F0 = wk[o : o + nj * 3].reshape(nj, 3)
+    F0 = view(wk, o, (nj, 3))
     o += nj * 3
-    fO = wk[o : o + nf * 6].reshape(nf, 6)
+    fO = view(wk, o, (nf, 6))
     o += nf * 6
-    Am = wk[o : o + nfree * nf].reshape(nfree, nf)
+    Am = view(wk, o, (nfree, nf))
     o += nfree * nf
-    Xs = wk[o : o + nu * nf].reshape(nu, nf)
+    Xs = view(wk, o, (nu, nf))
     o += nu * nf
     h = wk[o : o + nf]
     o += nf
@@ -303,7 +303,7 @@ def forward_sample(
     o += nq
     Xsol = wk[o : o + nu]
     o += nu
-    F = wk[o : o + nj * 3].reshape(nj, 3)
+    F = view(wk, o, (nj, 3))
     o += nj * 3
     load = wk[o : o + nj]
     o += nj
@@ -313,7 +313,7 @@ def forward_sample(
     o += nf
     jpiv = wk[o : o + nf]  # pivots of the factorised Newton matrix
     o += nf
-    jac = wk[o : o + nf * nf].reshape(nf, nf)
+    jac = view(wk, o, (nf, nf))
     o += nf * nf
     mon = wk[o : o + na]
     o += na

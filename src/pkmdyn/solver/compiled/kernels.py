@@ -18,7 +18,7 @@ import math
 
 import numpy as np
 
-from ..._jit import njit, prange
+from ..._jit import njit, prange, view
 
 __all__ = ["batch_motion", "solve_sample"]
 
@@ -340,17 +340,17 @@ def solve_sample(
     cond_max = opts[6]
     # ---- carve the workspace (see lower.workspace_size)
     o = 0
-    R0 = wk[o : o + nb * 6].reshape(nb, 6)
+    R0 = view(wk, o, (nb, 6))
     o += nb * 6
-    com = wk[o : o + nb * 3].reshape(nb, 3)
+    com = view(wk, o, (nb, 3))
     o += nb * 3
-    centre = wk[o : o + nj * 3].reshape(nj, 3)
+    centre = view(wk, o, (nj, 3))
     o += nj * 3
-    w_rel = wk[o : o + nj * 3].reshape(nj, 3)
+    w_rel = view(wk, o, (nj, 3))
     o += nj * 3
-    v_rel = wk[o : o + nj * 3].reshape(nj, 3)
+    v_rel = view(wk, o, (nj, 3))
     o += nj * 3
-    s_dir = wk[o : o + nf * 3].reshape(nf, 3)
+    s_dir = view(wk, o, (nf, 3))
     o += nf * 3
     rates = wk[o : o + nf]
     o += nf
@@ -358,19 +358,19 @@ def solve_sample(
     o += nf
     offset = wk[o : o + nf]
     o += nf
-    twist = wk[o : o + nfree * 6].reshape(nfree, 6)
+    twist = view(wk, o, (nfree, 6))
     o += nfree * 6
-    C_O = wk[o : o + 6 * nl].reshape(6, nl)
+    C_O = view(wk, o, (6, nl))
     o += 6 * nl
-    Wc = wk[o : o + nj * 6].reshape(nj, 6)
+    Wc = view(wk, o, (nj, 6))
     o += nj * 6
-    W0 = wk[o : o + nj * 6].reshape(nj, 6)
+    W0 = view(wk, o, (nj, 6))
     o += nj * 6
-    E = wk[o : o + nfree * nl].reshape(nfree, nl)
+    E = view(wk, o, (nfree, nl))
     o += nfree * nl
-    A = wk[o : o + nl * nl].reshape(nl, nl)
+    A = view(wk, o, (nl, nl))
     o += nl * nl
-    Ainv = wk[o : o + nl * nl].reshape(nl, nl)
+    Ainv = view(wk, o, (nl, nl))
     o += nl * nl
     E0 = wk[o : o + nfree]
     o += nfree
@@ -388,31 +388,31 @@ def solve_sample(
     o += nf
     s_new = wk[o : o + nf]
     o += nf
-    fj = wk[o : o + nj * 6].reshape(nj, 6)
+    fj = view(wk, o, (nj, 6))
     o += nj * 6
-    g = wk[o : o + nj * 6].reshape(nj, 6)
+    g = view(wk, o, (nj, 6))
     o += nj * 6
     e = wk[o : o + nfree]
     o += nfree
-    F = wk[o : o + nj * 3].reshape(nj, 3)
+    F = view(wk, o, (nj, 3))
     o += nj * 3
     load = wk[o : o + nj]
     o += nj
-    G = wk[o : o + nj * 3 * nf].reshape(nj, 3, nf)
+    G = view(wk, o, (nj, 3, nf))
     o += nj * 3 * nf
-    jac = wk[o : o + nf * nf].reshape(nf, nf)
+    jac = view(wk, o, (nf, nf))
     o += nf * nf
     rhs = wk[o : o + nf]
     o += nf
-    X = wk[o : o + nj * 6].reshape(nj, 6)
+    X = view(wk, o, (nj, 6))
     o += nj * 6
-    T = wk[o : o + na * nf].reshape(na, nf)
+    T = view(wk, o, (na, nf))
     o += na * nf
     csr = wk[o : o + nj + 1 + 2 * nj * nl]
     o += nj + 1 + 2 * nj * nl
-    Lam = wk[o : o + nl * nf].reshape(nl, nf)
+    Lam = view(wk, o, (nl, nf))
     o += nl * nf
-    dterm = wk[o : o + nf * (nj + 1) * 3].reshape(nf * (nj + 1), 3)
+    dterm = view(wk, o, (nf * (nj + 1), 3))
     o += nf * (nj + 1) * 3
     _coef_csr(coef, nj, nl, csr)
     info[0] = 1
@@ -908,31 +908,31 @@ def unpack(fb, ib):
     dims = ib[:8]
     nb, nj, nl, nf, nfree = ib[0], ib[1], ib[2], ib[3], ib[4]
     o = 16
-    joint_i = ib[o : o + nj * 3].reshape(nj, 3)
+    joint_i = view(ib, o, (nj, 3))
     o += nj * 3
-    free_i = ib[o : o + nfree * 4].reshape(nfree, 4)
+    free_i = view(ib, o, (nfree, 4))
     o += nfree * 4
-    fric_i = ib[o : o + nf * 4].reshape(nf, 4)
+    fric_i = view(ib, o, (nf, 4))
     o += nf * 4
-    cut_i = ib[o : o + nl * 2].reshape(nl, 2)
+    cut_i = view(ib, o, (nl, 2))
     o = 0
-    centre_local = fb[o : o + nj * 3].reshape(nj, 3)
+    centre_local = view(fb, o, (nj, 3))
     o += nj * 3
-    sub = fb[o : o + nj * nb].reshape(nj, nb)
+    sub = view(fb, o, (nj, nb))
     o += nj * nb
-    coef = fb[o : o + nj * nl].reshape(nj, nl)
+    coef = view(fb, o, (nj, nl))
     o += nj * nl
-    kappa = fb[o : o + nj * nj].reshape(nj, nj)
+    kappa = view(fb, o, (nj, nj))
     o += nj * nj
-    free_local = fb[o : o + nfree * 3].reshape(nfree, 3)
+    free_local = view(fb, o, (nfree, 3))
     o += nfree * 3
-    fric_local = fb[o : o + nf * 3].reshape(nf, 3)
+    fric_local = view(fb, o, (nf, 3))
     o += nf * 3
-    law = fb[o : o + nf * 8].reshape(nf, 8)
+    law = view(fb, o, (nf, 8))
     o += nf * 8
-    cut_local = fb[o : o + nl * 3].reshape(nl, 3)
+    cut_local = view(fb, o, (nl, 3))
     o += nl * 3
-    body = fb[o : o + nb * 13].reshape(nb, 13)
+    body = view(fb, o, (nb, 13))
     o += nb * 13
     gravity = fb[o : o + 3]
     o += 3
@@ -949,9 +949,9 @@ def unpack_fd(fb, ib):
     nb, nj, nl, nf, nfree = ib[0], ib[1], ib[2], ib[3], ib[4]
     o = nj * 3 + nj * nb + nj * nl + nj * nj + nfree * 3 + nf * 3 + nf * 8 + nl * 3 + nb * 13
     o += 11
-    cmat = fb[o : o + nj * nf].reshape(nj, nf)
+    cmat = view(fb, o, (nj, nf))
     o += nj * nf
-    gsel = fb[o : o + nj * nf].reshape(nj, nf)
+    gsel = view(fb, o, (nj, nf))
     o += nj * nf
     fopts = fb[o : o + 8]
     return cmat, gsel, fopts
@@ -961,4 +961,4 @@ def unpack_fd(fb, ib):
 def unpack_kin(fb, ib):
     """(geo (r, c) float, idx (n,) int) of the mechanism kinematics kernel from the blobs."""
     o, r, c, oi, n = ib[9], ib[10], ib[11], ib[12], ib[13]
-    return fb[o : o + r * c].reshape(r, c), ib[oi : oi + n]
+    return view(fb, o, (r, c)), ib[oi : oi + n]
