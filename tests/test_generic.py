@@ -155,3 +155,19 @@ def test_unreachable_pose_is_a_clear_error():
     mech = Generic(load_model("prs3"))
     with pytest.raises(ConvergenceError, match="forward kinematics.*sample 1"):
         mech.forward([[0.1, 0.1, 0.1], [0.0, 3.0, 0.0]])
+
+
+@pytest.mark.parametrize("name", ["lomp", "stewart", "prs3", "delta", "fivebar", "rps3"])
+def test_singularity_measure_from_the_solved_kinematics(name):
+    """The limit check's singularity measure from an inverse-kinematics result's configuration
+    (no second loop-closure solve) equals the one solved afresh, to round-off, along the
+    default path of every preset in the generic form."""
+    model = generic_variant(name)
+    mech = mechanism_for(model)
+    paths = hand_variant(name) if name in HAND_WRITTEN else model
+    _, q, qd, _ = _path(paths, 7)
+    kin = mech.inverse(q, qd)
+    direct = mech.singularity_measure(q)
+    reused = mech.singularity_measure(q, kin=kin)
+    assert direct.min() > 0.0
+    np.testing.assert_allclose(reused, direct, rtol=1e-10, atol=1e-14)

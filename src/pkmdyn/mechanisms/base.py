@@ -417,8 +417,9 @@ class Mechanism:
                     f"{hi[c] * scale:.6g}] {unit}"
                 )
 
-    def _check_singular(self, q, t, source, *, threshold: float = 1e-6) -> None:
-        sm = self.singularity_measure(q)
+    def _check_singular(self, q, t, source, *, threshold: float = 1e-6, sm=None) -> None:
+        if sm is None:
+            sm = self.singularity_measure(q)
         bad = sm < threshold
         if np.any(bad):
             k = int(np.argmax(bad))

@@ -231,13 +231,20 @@ class Generic(Mechanism):
         g, _ = C.coordinate_rows(kt, self.rows, st)
         return g
 
-    def singularity_measure(self, q, *, t=None) -> np.ndarray:
+    def singularity_measure(self, q, *, t=None, kin=None) -> np.ndarray:
         """min over the inverse and the forward problem of the inverse condition number of
-        the loop-closure Jacobian (columns scaled to unit norm); 0 at a singularity (N,)."""
+        the loop-closure Jacobian (columns scaled to unit norm); 0 at a singularity (N,).
+        ``kin``: the GenericKinematics of these q, whose configuration is used instead of
+        solving the loop closure again."""
         kt = self.kt
-        q = as_samples(q, "q", self.nq)
-        x, balls, A = self._solve_positions(self.rows, q, self._sign, "inverse kinematics", t)
-        st = C.poses(kt, x, balls)
+        if kin is None:
+            q = as_samples(q, "q", self.nq)
+            x, balls, A = self._solve_positions(self.rows, q, self._sign, "inverse kinematics", t)
+            st = C.poses(kt, x, balls)
+        else:
+            q, x = kin.q, kin.x - kt.v_ref
+            st = C.poses(kt, x, kin.balls)
+            _, A = C.system(kt, self.rows, st, q)
         l = x[:, kt.act_v] + kt.act_ref
         _, B = C.system(kt, self.act_rows, st, l)
         return np.minimum(_inv_cond(A), _inv_cond(B))
@@ -284,7 +291,7 @@ class Generic(Mechanism):
                 source,
                 scale=180.0 / np.pi,
             )
-        self._check_singular(kin.q, t, source)
+        self._check_singular(kin.q, t, source, sm=self.singularity_measure(kin.q, kin=kin))
 
     def cone_angles(self, kin) -> dict:
         """{joint: (angles (N,) [rad], limit [rad])} of the joints with a cone or a spherical
