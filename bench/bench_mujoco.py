@@ -15,10 +15,12 @@ and computes no loop reactions, so pkmdyn does more work. Measured, best of a fe
   per mj_inverse call time.
 * ``closed_loop``: the paper's closed loop (1 s of the paper circle, or of the machine's default
   path where it has none; plant 10 kHz velocity Verlet, controller 1 kHz, the three controllers at
-  once: 3 x 10^4 plant steps, ``simulate_compiled``) beside as many MuJoCo ``mj_step`` calls
-  (semi-implicit Euler, one evaluation per step like the plant's Verlet, run by
-  ``mujoco.rollout`` in C on one thread, so that neither side pays Python per step):
-  ``pkmdyn_us_per_step``, ``mj_step_us`` and their ``ratio`` (the issue's target: <= 1).
+  once: 3 x 10^4 plant steps, ``simulate_compiled``, the plant's limit check included) beside
+  as many MuJoCo ``mj_step`` calls (semi-implicit Euler, one evaluation per step like the
+  plant's Verlet, run by ``mujoco.rollout`` in C), both on every thread (pkmdyn runs the
+  controllers' loops in parallel, rollout one MjData per thread) and neither paying Python per
+  step: wall time per plant step ``pkmdyn_us_per_step``, ``mj_step_us`` and their ``ratio``
+  (the issue's target: <= 1).
 * ``newton_steps``: Newton steps per pose of the generic loop closure along the default path,
   warm-started from the previous sample (median, max); None for a closed-form mechanism.
 * ``ratio_inverse``, ``ratio_forward``: pkmdyn time / MuJoCo time (the issue's targets: <= 1).
@@ -38,6 +40,7 @@ from pathlib import Path
 import numpy as np
 
 import pkmdyn
+from pkmdyn._jit import get_num_threads
 from pkmdyn.dynamics import Solver
 from pkmdyn.mechanisms import mechanism_for
 from pkmdyn.model import preset_names
@@ -82,7 +85,8 @@ def closed_loop(model, mm, reps: int) -> dict:
         t_pk = min(t_pk, time.perf_counter() - t0)
     mm.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     mm.opt.timestep = 1e-4
-    d = mujoco.MjData(mm)
+    datas = [mujoco.MjData(mm) for _ in range(get_num_threads())]
+    d = datas[0]
     if mm.nkey:
         mujoco.mj_resetDataKeyframe(mm, d, 0)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -90,11 +94,11 @@ def closed_loop(model, mm, reps: int) -> dict:
     for row in state:
         mujoco.mj_getState(mm, d, row, spec)
     ctrl = np.zeros((len(ctrls), steps // len(ctrls), mm.nu))
-    rollout.rollout(mm, d, state, ctrl)
+    rollout.rollout(mm, datas, state, ctrl)
     t_mj = np.inf
     for _ in range(reps):
         t0 = time.perf_counter()
-        rollout.rollout(mm, d, state, ctrl)
+        rollout.rollout(mm, datas, state, ctrl)
         t_mj = min(t_mj, time.perf_counter() - t0)
     return {
         "duration_s": float(tr.duration),
@@ -102,6 +106,7 @@ def closed_loop(model, mm, reps: int) -> dict:
         "pkmdyn_us_per_step": t_pk / steps * 1e6,
         "mj_step_us": t_mj / steps * 1e6,
         "ratio": t_pk / t_mj,
+        "threads": get_num_threads(),
     }
 
 
