@@ -168,8 +168,9 @@ def _lu(A, piv, m):
         for i in range(k + 1, m):
             f = A[i, k] / d
             A[i, k] = f
-            for j in range(k + 1, m):
-                A[i, j] -= f * A[k, j]
+            if f != 0.0:  # the closure Jacobian is block-sparse (one block per loop)
+                for j in range(k + 1, m):
+                    A[i, j] -= f * A[k, j]
     return sign, small
 
 
