@@ -380,6 +380,7 @@ def simulate_compiled(
     friction = plant.laws is not None
     low = compiled.lower(model, opts, plant.laws if friction else None)
     extra = cf.forward_arrays(low, opts)
+    extra[2][6] = 1.0  # keep Newton's factorisation from one plant evaluation to the next
     ws = cf.forward_workspace_size(low.dims)
     kind, params = KINEMATICS[model.mechanism]
     geo, idx = params(mech)

@@ -72,6 +72,7 @@ def forward_workspace_size(dims) -> int:
         + nf * nf  # jac
         + na * 2  # mon, mon_new
         + nu  # pivots
+        + 1  # 1.0 while jac holds a factorisation kept for the next call (fopts[6])
         + 16
     )
 
@@ -88,7 +89,8 @@ def forward_arrays(low, options) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         Friction scalar -> its part of joint j's whole wrench (g_sel s_sel).
     fopts : ndarray (8,)
         atol_qdd [units of q/s²], rtol [-], max_iter, newton (0/1), singularity threshold on the
-        1-norm condition number, eps [m/s or rad/s], spare, spare.
+        1-norm condition number, eps [m/s or rad/s], keep (0/1: a call may start from the last
+        call's Newton factorisation, as the compiled simulation's plant does; 0 here), spare.
 
     Raises
     ------
@@ -184,8 +186,9 @@ def _invert(M, Minv, n, piv):
 
 
 #: a kept Newton factorisation is refreshed when a step is not this many times smaller than the
-#: one before (the contraction of the chord steps)
+#: one before (the contraction of the chord steps), or after CHORD_MAX chord steps in a row
 CHORD_RATE = 0.1
+CHORD_MAX = 3
 
 
 @njit(cache=True)
@@ -320,6 +323,8 @@ def forward_sample(
     o += na  # spare
     piv = wk[o : o + nu]
     o += nu
+    kept = wk[o : o + 1]
+    o += 1
     info[0] = 1
     info[1] = STATUS_OK
 
@@ -591,14 +596,19 @@ def forward_sample(
     done = False
     it = 2
     # Newton's matrix is factorised at the first step and kept while the steps contract fast
-    # (each step at least CHORD_RATE times smaller than the one before), refreshed otherwise:
-    # the load directions, all it depends on within a pose, barely turn as friction builds up
-    refresh = True
+    # (each step at least CHORD_RATE times smaller than the one before, at most CHORD_MAX such
+    # steps in a row), refreshed otherwise:
+    # the load directions, all it depends on within a pose, barely turn as friction builds up;
+    # with ``keep`` the factorisation of the last call starts the next (a plant's next step)
+    keep = fopts[6] != 0.0
+    refresh = not (keep and kept[0] == 1.0)
     prev_change = math.inf
+    chord = 0
     while it <= max_iter:
         for f in range(nf):
             s_new[f] = slope[f] * load[fric_i[f, 0]] + offset[f]
         if newton and not refresh:
+            chord += 1
             for f in range(nf):
                 rhs[f] = s_new[f] - s[f]
             _lu_solve(jac, jpiv, rhs, nf)
@@ -606,6 +616,7 @@ def forward_sample(
                 s[f] += rhs[f]
         elif newton:
             refresh = False
+            chord = 0
             for f in range(nf):
                 rhs[f] = s_new[f] - s[f]
             for j in range(nj):
@@ -625,6 +636,7 @@ def forward_sample(
                 for f2 in range(nf):
                     jac[f, f2] = (1.0 if f == f2 else 0.0) - sl * h[f2]
             _lu_factor(jac, jpiv, nf)
+            kept[0] = 1.0 if keep else 0.0
             _lu_solve(jac, jpiv, rhs, nf)
             for f in range(nf):
                 s[f] += rhs[f]
@@ -647,7 +659,7 @@ def forward_sample(
             done = True
             info[0] = it
             break
-        if change > CHORD_RATE * prev_change:
+        if change > CHORD_RATE * prev_change or chord >= CHORD_MAX:
             refresh = True
         prev_change = change
         _forces(dims, coef, C_O, WX, gsel, fO, F0, Xs, s, Xsol, F, load)
