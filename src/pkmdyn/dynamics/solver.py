@@ -78,6 +78,15 @@ if HAVE_NUMBA:
             return _generic_k.state_size(idx)
         return 1
 
+    @njit(cache=True, inline="always")
+    def _motion_views(mot, nb):
+        """One sample's body motion Rm (nb, 3, 3), r, v, a, w, wd (nb, 3) as views of the
+        first nb 24 entries of ``mot``."""
+        return (
+            view(mot, 0, (nb, 3, 3)), view(mot, nb * 9, (nb, 3)), view(mot, nb * 12, (nb, 3)),
+            view(mot, nb * 15, (nb, 3)), view(mot, nb * 18, (nb, 3)), view(mot, nb * 21, (nb, 3)),
+        )  # fmt: skip
+
     @njit(cache=True)
     def _kin_motion(kind, geo, idx, q, qd, qdd, Rm, r, v, a, w, wd, ks):
         """The ``motion`` kernel of mechanism ``kind`` (:data:`KINEMATICS`): every body's
@@ -148,12 +157,7 @@ if HAVE_NUMBA:
         """Compiled kinematics (mechanism ``kind``) and the reaction solve of one sample,
         workspace given."""
         nb = dims[0]
-        Rm = view(mot, 0, (nb, 3, 3))
-        r = view(mot, nb * 9, (nb, 3))
-        v = view(mot, nb * 12, (nb, 3))
-        a = view(mot, nb * 15, (nb, 3))
-        w = view(mot, nb * 18, (nb, 3))
-        wd = view(mot, nb * 21, (nb, 3))
+        Rm, r, v, a, w, wd = _motion_views(mot, nb)
         st = _kin_motion(kind, geo, idx, q, qd, qdd, Rm, r, v, a, w, wd, mot[nb * 24 :])
         if st != 0:
             info[1] = KIN_STATUS + st
@@ -183,12 +187,7 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
         kinematics state) scratch; s (nf,) warm start in, solution out."""
         nb = dims[0]
         n = q.shape[0]
-        Rm = view(mot, 0, (nb, 3, 3))
-        r = view(mot, nb * 9, (nb, 3))
-        v = view(mot, nb * 12, (nb, 3))
-        a = view(mot, nb * 15, (nb, 3))
-        w = view(mot, nb * 18, (nb, 3))
-        wd = view(mot, nb * 21, (nb, 3))
+        Rm, r, v, a, w, wd = _motion_views(mot, nb)
         zero = mot[nb * 24 : nb * 24 + n]
         for i in range(n):
             zero[i] = 0.0
