@@ -138,37 +138,6 @@ def _friction_part(
             X[j, i] = acc
 
 
-@njit(cache=True, inline="always")
-def _unit_wrench(fric_i, s_dir, centre, f):
-    """The unit wrench at O of friction scalar f: a moment along its direction (rotation), or a
-    force along it through its joint's centre."""
-    d0, d1, d2 = s_dir[f, 0], s_dir[f, 1], s_dir[f, 2]
-    if fric_i[f, 2] != 0:
-        return 0.0, 0.0, 0.0, d0, d1, d2
-    j = fric_i[f, 0]
-    c0, c1, c2 = centre[j, 0], centre[j, 1], centre[j, 2]
-    return d0, d1, d2, c1 * d2 - c2 * d1, c2 * d0 - c0 * d2, c0 * d1 - c1 * d0
-
-
-@njit(cache=True, inline="always")
-def _free_term(joint_i, free_i, kappa, twist, k, jf, jf_cut, u0, u1, u2, u3, u4, u5):
-    """Free direction k's equation term of a unit friction wrench u on joint jf: twist . (g - fj),
-    which is -u on a tree joint's own row and -kappa u on the tree joints above a cut joint."""
-    j = free_i[k, 0]
-    ck = 0.0
-    if j == jf:
-        if not jf_cut:
-            ck = -1.0
-    elif jf_cut and joint_i[j, 2] != 0:
-        ck = -kappa[j, jf]
-    if ck == 0.0:
-        return 0.0
-    return ck * (
-        twist[k, 0] * u0 + twist[k, 1] * u1 + twist[k, 2] * u2
-        + twist[k, 3] * u3 + twist[k, 4] * u4 + twist[k, 5] * u5
-    )  # fmt: skip
-
-
 @njit(cache=True)
 def _friction_map(
     dims, joint_i, coef, kappa, free_i, fric_i, centre, s_dir, twist, C_O, E, Ainv,
@@ -184,7 +153,13 @@ def _friction_map(
     nj, nl, nf, nfree = dims[1], dims[2], dims[3], dims[4]
     for f in range(nf):
         jf = fric_i[f, 0]
-        u0, u1, u2, u3, u4, u5 = _unit_wrench(fric_i, s_dir, centre, f)
+        d0, d1, d2 = s_dir[f, 0], s_dir[f, 1], s_dir[f, 2]
+        if fric_i[f, 2] != 0:
+            u0, u1, u2, u3, u4, u5 = 0.0, 0.0, 0.0, d0, d1, d2
+        else:
+            c0, c1, c2 = centre[jf, 0], centre[jf, 1], centre[jf, 2]
+            u0, u1, u2 = d0, d1, d2
+            u3, u4, u5 = c1 * d2 - c2 * d1, c2 * d0 - c0 * d2, c0 * d1 - c1 * d0
         jf_cut = joint_i[jf, 2] == 0
         for m in range(nl):
             lam[m] = 0.0
@@ -192,7 +167,20 @@ def _friction_map(
         # joints above a cut joint; lam = -A^-1 e_free, accumulated column by column of A^-1
         r = 0
         for k in range(nfree):
-            ek = _free_term(joint_i, free_i, kappa, twist, k, jf, jf_cut, u0, u1, u2, u3, u4, u5)
+            j = free_i[k, 0]
+            ck = 0.0
+            if j == jf:
+                if not jf_cut:
+                    ck = -1.0
+            elif jf_cut and joint_i[j, 2] != 0:
+                ck = -kappa[j, jf]
+            if ck == 0.0:
+                ek = 0.0
+            else:
+                ek = ck * (
+                    twist[k, 0] * u0 + twist[k, 1] * u1 + twist[k, 2] * u2
+                    + twist[k, 3] * u3 + twist[k, 4] * u4 + twist[k, 5] * u5
+                )  # fmt: skip
             e[k] = ek
             if free_i[k, 3] < 0:
                 if ek != 0.0:
@@ -237,18 +225,39 @@ def _friction_lam(
     The unit wrench of a scalar touches only its joint and, for a cut joint, the tree joints
     above it, so a column costs a few multiples of nl; the joint forces of a step are then
     W0 + C Lam s + the direct terms (nl nf + 3 nj nnz), where the explicit (nj, 3, nf) map
-    that Newton needs (:func:`_friction_map`) costs 3 nj nnz per column to build."""
+    that Newton needs (:func:`_friction_map`) costs 3 nj nnz per column to build. The unit
+    wrench and free-direction terms are written out as in :func:`_friction_map` on purpose:
+    as a function called per (scalar, direction) they made this map 4x slower."""
     nj, nl, nf, nfree = dims[1], dims[2], dims[3], dims[4]
     nd = 0
     for f in range(nf):
         jf = fric_i[f, 0]
-        u0, u1, u2, u3, u4, u5 = _unit_wrench(fric_i, s_dir, centre, f)
+        d0, d1, d2 = s_dir[f, 0], s_dir[f, 1], s_dir[f, 2]
+        if fric_i[f, 2] != 0:
+            u0, u1, u2, u3, u4, u5 = 0.0, 0.0, 0.0, d0, d1, d2
+        else:
+            c0, c1, c2 = centre[jf, 0], centre[jf, 1], centre[jf, 2]
+            u0, u1, u2 = d0, d1, d2
+            u3, u4, u5 = c1 * d2 - c2 * d1, c2 * d0 - c0 * d2, c0 * d1 - c1 * d0
         jf_cut = joint_i[jf, 2] == 0
         for m in range(nl):
             Lam[m, f] = 0.0
         r = 0
         for k in range(nfree):
-            ek = _free_term(joint_i, free_i, kappa, twist, k, jf, jf_cut, u0, u1, u2, u3, u4, u5)
+            j = free_i[k, 0]
+            ck = 0.0
+            if j == jf:
+                if not jf_cut:
+                    ck = -1.0
+            elif jf_cut and joint_i[j, 2] != 0:
+                ck = -kappa[j, jf]
+            if ck == 0.0:
+                ek = 0.0
+            else:
+                ek = ck * (
+                    twist[k, 0] * u0 + twist[k, 1] * u1 + twist[k, 2] * u2
+                    + twist[k, 3] * u3 + twist[k, 4] * u4 + twist[k, 5] * u5
+                )  # fmt: skip
             a = free_i[k, 3]
             if a >= 0:
                 Tdir[a, f] = ek
