@@ -46,9 +46,9 @@ def bench_preset(name: str, quick: bool) -> dict:
     model = pkmdyn.load_model(name)
     tr = pkmdyn.default_path(model)
     we = model.wrench_ext
-    from pkmdyn.dynamics.solver import COMPOSED
+    from pkmdyn.dynamics.solver import KINEMATICS
 
-    compiled_kin = model.mechanism in COMPOSED
+    compiled_kin = model.mechanism in KINEMATICS
     n_big = 20_000 if (quick or not compiled_kin) else 200_000
     reps = -(-n_big // tr.q.shape[0])
     q, qd, qdd = (np.tile(x, (reps, 1))[:n_big] for x in (tr.q, tr.qd, tr.qdd))

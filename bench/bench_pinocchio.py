@@ -139,7 +139,10 @@ def build_pinocchio(pin, model):
         (pm.joints[jid_of[mj.name]].idx_q, pm.joints[jid_of[mj.name]].idx_v, mj.kind)
         for mj in lay.joints
     ]
-    act_name = {mj.joint: mj.name for mj in lay.joints if mj.kind == "slide"}
+    act_name = {}  # an actuated joint's one slide (prismatic) or hinge (revolute)
+    for mj in lay.joints:
+        if mj.kind in ("slide", "hinge"):
+            act_name.setdefault(mj.joint, mj.name)
     act = [pm.joints[jid_of[act_name[k]]].idx_v for k, j in enumerate(model.joints) if j.actuated]
     load = pm.getFrameId(model.load_body)
     return pm, {"joints": joints, "sites": sites, "load": load, "act": act, "layout": lay}
@@ -298,7 +301,11 @@ def main(argv=None) -> int:
     results = {}
     ok = True
     for name in preset_names():
-        r = bench_preset(pin, name, quick)
+        try:
+            r = bench_preset(pin, name, quick)
+        except Exception as exc:  # a preset this anchor cannot express: say why, go on
+            print(f"{name:8s} skipped ({type(exc).__name__}: {exc})")
+            continue
         results[name] = r
         s, u = r["sps"], r["us"]
         ok &= r["agreement_rel"] <= AGREE_TOL

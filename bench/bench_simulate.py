@@ -3,9 +3,10 @@
 
 * ``fd_single_pose_us``: one friction-converged forward-dynamics call (plant laws, one pose,
   ``Solver.forward``) [µs], numpy and numba.
-* ``simulate_realtime_factor``: the paper's closed loop (paper circle, 1 s, plant 10 kHz velocity
-  Verlet, controller 1 kHz, the three controllers at once) — simulated seconds per wall second
-  (> 1: faster than real time), numpy (``sim.simulate``) and numba (``simulate_compiled``).
+* ``simulate_realtime_factor``: the paper's closed loop (paper circle, or the machine's default
+  path where it has none; 1 s, plant 10 kHz velocity Verlet, controller 1 kHz, the three
+  controllers at once) — simulated seconds per wall second (> 1: faster than real time), numpy
+  (``sim.simulate``) and numba (``simulate_compiled``).
 
 Merges these two keys per preset into bench/out/bench.json (read, update, write). Presets
 without compiled kinematics (``KINEMATICS``) get the single-pose numbers only. Wall time on
@@ -71,11 +72,12 @@ def fd_single(model, quick: bool) -> dict:
 
 def realtime(model, quick: bool) -> dict:
     duration = 0.2 if quick else 1.0
-    tr = pkmdyn.paper_circle(model, duration=duration, dt=1e-3)
+    try:
+        tr = pkmdyn.paper_circle(model, duration=duration, dt=1e-3)
+    except pkmdyn.PkmdynError:  # a machine without the paper circle: its default path
+        tr = pkmdyn.default_path(model, dt=1e-3).until(duration)
     we = model.wrench_ext
-    from pkmdyn.studies.lomp_paper import paper_gains
-
-    gains = paper_gains(model)
+    gains = sim.Gains.from_model(model)
     ctrls = [
         sim.make_controller(n, model, tr, gains=gains, wrench_ext=we) for n in PAPER_CONTROLLERS
     ]
@@ -83,7 +85,7 @@ def realtime(model, quick: bool) -> dict:
     kw = {"wrench_ext": we, "dt_plant": 1e-4, "method": "verlet"}
     simulate_compiled(plant, ctrls, tr, **kw)  # load the compiled loop (disk cache)
     t_fast = best(lambda: simulate_compiled(plant, ctrls, tr, **kw), 3)
-    tr_np = tr if not quick else pkmdyn.paper_circle(model, duration=0.05, dt=1e-3)
+    tr_np = tr if not quick else tr.until(0.05)
     ctrls_np = ctrls
     if quick:  # the controllers are sampled on the trajectory they follow
         ctrls_np = [
