@@ -2,7 +2,9 @@
 `python bench/bench_mujoco.py [--quick]`.
 
 Each preset's own MJCF export (`pkmdyn export mjcf`) is loaded in MuJoCo; MuJoCo is frictionless
-and computes no loop reactions, so pkmdyn does more work. Measured, best of a few runs:
+and computes no loop reactions, so pkmdyn does more work. Measured in 7 rounds, each timing every
+call in turn (times: the best round; ratios: the median over the rounds of the ratio within a
+round, so that a burst of load on the machine hits both sides of it):
 
 * ``mj_inverse_us``, ``mj_forward_us``: one call on the exported model at its keyframe.
 * ``inverse_us``, ``forward_us``: pkmdyn's compiled backend, one pose, friction converged, every
@@ -35,6 +37,7 @@ import json
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -48,14 +51,18 @@ from pkmdyn.model import preset_names
 OUT = Path(__file__).resolve().parent / "out" / "bench.json"
 
 
-def per_call_us(f, n, repeat=5):
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(n):
-            f()
-        best = min(best, time.perf_counter() - t0)
-    return best / n * 1e6
+def per_call_rounds(fs, n, rounds=7):
+    """Per-call times [µs] of the functions ``fs``, (rounds, len(fs)): every round times each of
+    them in turn (n calls), so that a burst of load on this shared machine hits both sides of a
+    ratio taken within one round."""
+    t = np.empty((rounds, len(fs)))
+    for r in range(rounds):
+        for i, f in enumerate(fs):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                f()
+            t[r, i] = (time.perf_counter() - t0) / n * 1e6
+    return t
 
 
 def closed_loop(model, mm, reps: int) -> dict:
@@ -153,26 +160,30 @@ def main(quick: bool = False) -> None:
         if mm.nkey:
             mujoco.mj_resetDataKeyframe(mm, d, 0)
         mujoco.mj_forward(mm, d)
-        mj_inv = per_call_us(lambda mm=mm, d=d: mujoco.mj_inverse(mm, d), n)
-        mj_fwd = per_call_us(lambda mm=mm, d=d: mujoco.mj_forward(mm, d), n)
         s = Solver(model, "numba")
         k = tr.t.size // 3
         q, qd, qdd = tr.q[k], tr.qd[k], tr.qdd[k]
         we = model.wrench_ext
         tau = s.inverse(q, qd, qdd, we)
         s.forward(q, qd, tau, we)
-        inv = per_call_us(
-            lambda s=s, q=q, qd=qd, qdd=qdd, we=we: s.inverse(q, qd, qdd, we, outputs="all"), n
-        )
-        fwd = per_call_us(lambda s=s, q=q, qd=qd, tau=tau, we=we: s.forward(q, qd, tau, we), n)
         ws = s.workspace(outputs="all")
-        q, qd, qdd = (np.ascontiguousarray(x, dtype=float) for x in (q, qd, qdd))
-        we = None if we is None else np.ascontiguousarray(we, dtype=float)
-        pinv = per_call_us(
-            lambda s=s, ws=ws, q=q, qd=qd, qdd=qdd, we=we: s.inverse_into(ws, q, qd, qdd, we), n
-        )
-        pfwd = per_call_us(
-            lambda s=s, ws=ws, q=q, qd=qd, tau=tau, we=we: s.forward_into(ws, q, qd, tau, we), n
+        qc, qdc, qddc = (np.ascontiguousarray(x, dtype=float) for x in (q, qd, qdd))
+        wec = None if we is None else np.ascontiguousarray(we, dtype=float)
+        t = per_call_rounds(
+            [
+                partial(mujoco.mj_inverse, mm, d),
+                partial(mujoco.mj_forward, mm, d),
+                partial(s.inverse, q, qd, qdd, we, outputs="all"),
+                partial(s.forward, q, qd, tau, we),
+                partial(s.inverse_into, ws, qc, qdc, qddc, wec),
+                partial(s.forward_into, ws, qc, qdc, tau, wec),
+            ],
+            n,
+        )  # fmt: skip
+        mj_inv, mj_fwd, inv, fwd, pinv, pfwd = t.min(axis=0)
+        # the ratios: medians over the rounds of the ratio within each round
+        r_inv, r_fwd, r_pinv, r_pfwd = (
+            float(np.median(t[:, i] / t[:, j])) for i, j in ((2, 0), (3, 1), (4, 0), (5, 1))
         )
         s.inverse(tr.q, tr.qd, tr.qdd, we)
         t0 = time.perf_counter()
@@ -190,12 +201,12 @@ def main(quick: bool = False) -> None:
             "mj_forward_us": mj_fwd,
             "inverse_us": inv,
             "forward_us": fwd,
-            "ratio_inverse": inv / mj_inv,
-            "ratio_forward": fwd / mj_fwd,
+            "ratio_inverse": r_inv,
+            "ratio_forward": r_fwd,
             "prepared_inverse_us": pinv,
             "prepared_forward_us": pfwd,
-            "ratio_prepared_inverse": pinv / mj_inv,
-            "ratio_prepared_forward": pfwd / mj_fwd,
+            "ratio_prepared_inverse": r_pinv,
+            "ratio_prepared_forward": r_pfwd,
             "batch_samples_per_s": sps,
             "batch_per_mj_inverse": sps * mj_inv * 1e-6,
             "closed_loop": loop,
@@ -205,9 +216,9 @@ def main(quick: bool = False) -> None:
         data.setdefault(name, {})["mujoco"] = entry
         ns = "-" if steps is None else f"{steps['median']:.0f}/{steps['max']}"
         print(
-            f"{name:8} {mj_inv:10.2f} {inv:9.1f} {inv / mj_inv:6.1f} {mj_fwd:10.2f} {fwd:9.1f} "
-            f"{fwd / mj_fwd:6.1f} {pinv:8.1f} {pinv / mj_inv:6.1f} {pfwd:8.1f} "
-            f"{pfwd / mj_fwd:6.1f} {sps:9.0f} {sps * mj_inv * 1e-6:10.2f} "
+            f"{name:8} {mj_inv:10.2f} {inv:9.1f} {r_inv:6.1f} {mj_fwd:10.2f} {fwd:9.1f} "
+            f"{r_fwd:6.1f} {pinv:8.1f} {r_pinv:6.1f} {pfwd:8.1f} "
+            f"{r_pfwd:6.1f} {sps:9.0f} {sps * mj_inv * 1e-6:10.2f} "
             f"{loop['pkmdyn_us_per_step']:9.1f} {loop['mj_step_us']:7.2f} {loop['ratio']:6.1f} "
             f"{ns:>7}"
         )
