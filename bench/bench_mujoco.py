@@ -70,19 +70,10 @@ def closed_loop(model, mm, reps: int) -> dict:
     import mujoco
     from mujoco import rollout
 
-    from pkmdyn import sim
+    from bench_simulate import paper_loop
     from pkmdyn.sim.compiled import simulate_compiled
 
-    try:
-        tr = pkmdyn.paper_circle(model, duration=1.0, dt=1e-3)
-    except pkmdyn.PkmdynError:  # a machine without the paper circle: its default path
-        tr = pkmdyn.default_path(model, dt=1e-3).until(1.0)
-    we = model.wrench_ext
-    gains = sim.Gains.from_model(model)
-    names = ("pd", "feedforward_pd", "feedforward_pd_friction")
-    ctrls = [sim.make_controller(c, model, tr, gains=gains, wrench_ext=we) for c in names]
-    plant = sim.true_friction_plant(model)
-    kw = {"wrench_ext": we, "dt_plant": 1e-4, "method": "verlet"}
+    tr, ctrls, plant, kw = paper_loop(model, 1.0)
     steps = len(ctrls) * round(tr.duration / 1e-4)
     simulate_compiled(plant, ctrls, tr, **kw)  # load the compiled loop
     t_pk = np.inf

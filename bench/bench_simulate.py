@@ -70,8 +70,11 @@ def fd_single(model, quick: bool) -> dict:
     }
 
 
-def realtime(model, quick: bool) -> dict:
-    duration = 0.2 if quick else 1.0
+def paper_loop(model, duration: float):
+    """The paper's closed loop on ``model`` for ``duration`` [s]: the paper circle (or the
+    machine's default path where it has none) at 1 kHz, the three controllers with the model's
+    gains, the true-friction plant, 10 kHz velocity Verlet. Returns (tr, controllers, plant,
+    simulate keywords); also bench_mujoco's closed loop."""
     try:
         tr = pkmdyn.paper_circle(model, duration=duration, dt=1e-3)
     except pkmdyn.PkmdynError:  # a machine without the paper circle: its default path
@@ -81,8 +84,14 @@ def realtime(model, quick: bool) -> dict:
     ctrls = [
         sim.make_controller(n, model, tr, gains=gains, wrench_ext=we) for n in PAPER_CONTROLLERS
     ]
-    plant = sim.true_friction_plant(model)
     kw = {"wrench_ext": we, "dt_plant": 1e-4, "method": "verlet"}
+    return tr, ctrls, sim.true_friction_plant(model), kw
+
+
+def realtime(model, quick: bool) -> dict:
+    duration = 0.2 if quick else 1.0
+    tr, ctrls, plant, kw = paper_loop(model, duration)
+    we, gains = model.wrench_ext, ctrls[0].gains
     simulate_compiled(plant, ctrls, tr, **kw)  # load the compiled loop (disk cache)
     t_fast = best(lambda: simulate_compiled(plant, ctrls, tr, **kw), 3)
     tr_np = tr if not quick else tr.until(0.05)
