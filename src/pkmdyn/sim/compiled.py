@@ -379,8 +379,7 @@ def simulate_compiled(
     opts = SolverOptions(rtol=friction_rtol, atol_qdd=friction_rtol)
     friction = plant.laws is not None
     low = compiled.lower(model, opts, plant.laws if friction else None)
-    extra = cf.forward_arrays(low, opts)
-    extra[2][6] = 1.0  # keep Newton's factorisation from one plant evaluation to the next
+    extra = cf.forward_arrays(low, opts, keep=True)  # Newton's factorisation step to step
     ws = cf.forward_workspace_size(low.dims)
     kind, params = KINEMATICS[model.mechanism]
     geo, idx = params(mech)

@@ -77,8 +77,11 @@ def forward_workspace_size(dims) -> int:
     )
 
 
-def forward_arrays(low, options) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Extra arrays of the forward kernel from a :class:`Lowered` model and SolverOptions.
+def forward_arrays(
+    low, options, *, keep: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Extra arrays of the forward kernel from a :class:`Lowered` model and SolverOptions;
+    ``keep``: each call starts from the last call's Newton factorisation (a plant's next step).
 
     Returns
     -------
@@ -89,8 +92,7 @@ def forward_arrays(low, options) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         Friction scalar -> its part of joint j's whole wrench (g_sel s_sel).
     fopts : ndarray (8,)
         atol_qdd [units of q/s²], rtol [-], max_iter, newton (0/1), singularity threshold on the
-        1-norm condition number, eps [m/s or rad/s], keep (0/1: a call may start from the last
-        call's Newton factorisation, as the compiled simulation's plant does; 0 here), spare.
+        1-norm condition number, eps [m/s or rad/s], keep (0/1), spare.
 
     Raises
     ------
@@ -121,7 +123,7 @@ def forward_arrays(low, options) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             1.0 if options.newton else 0.0,
             1e13,
             options.eps,
-            0.0,
+            1.0 if keep else 0.0,
             0.0,
         ]
     )
