@@ -151,6 +151,37 @@ def test_ctrl_c_during_paper_leaves_previous_contents(tmp_path):
     assert not list(tmp_path.glob(".study.*"))
 
 
+def test_interrupt_swallowed_by_a_finaliser_still_discards_the_run(tmp_path, capsys):
+    """Python only prints an exception raised in a finaliser or weakref callback: a Ctrl-C
+    landing there (once, matplotlib's) let the run finish and commit. Counted by the CLI's
+    handler, it makes the commit discard the run, and no traceback is printed."""
+    import pkmdyn.io.outputs as O
+
+    class Finalised:
+        def __del__(self):  # the handler runs here, as if the signal had arrived here
+            O._on_interrupt(signal.SIGINT, None)
+
+    old_int, old_term = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    old_hook = sys.unraisablehook
+    target = tmp_path / "run"
+    target.mkdir()
+    (target / "previous.txt").write_text("an earlier run")
+    try:
+        O.catch_interrupts()
+        with pytest.raises(O.Interrupted, match="nothing written"):
+            with O.output_folder(target) as out:
+                (out.path / "a.txt").write_text("new")
+                Finalised()  # collected at once: the KeyboardInterrupt is swallowed
+                (out.path / "b.txt").write_text("the run went on")
+    finally:
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGTERM, old_term)
+        sys.unraisablehook = old_hook
+    assert sorted(x.name for x in target.iterdir()) == ["previous.txt"]
+    assert not list(tmp_path.glob(".run.*"))
+    assert "Exception ignored" not in capsys.readouterr().err
+
+
 # ------------------------------------------------------------------ 2. bad paths: one line
 
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import sys
 from contextlib import nullcontext
 from enum import Enum
@@ -1172,10 +1171,6 @@ def expand_multi(argv: list[str]) -> list[str]:
     return out
 
 
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
-
-
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
 
@@ -1190,7 +1185,7 @@ def main() -> None:
     """
     from typer._click.exceptions import ClickException, NoArgsIsHelpError
 
-    from .io.outputs import Interrupted, _os_message
+    from .io.outputs import Interrupted, _os_message, catch_interrupts
 
     err = Console(stderr=True, highlight=False)
 
@@ -1199,7 +1194,7 @@ def main() -> None:
         sys.exit(code)
 
     try:
-        signal.signal(signal.SIGTERM, _terminate)
+        catch_interrupts()
     except (ValueError, OSError):
         pass
     try:

@@ -42,6 +42,7 @@ __all__ = [
     "OutputError",
     "atomic_write_text",
     "available_memory",
+    "catch_interrupts",
     "check_memory",
     "dumps_json",
     "locked_folder",
@@ -147,6 +148,34 @@ def _listed(folder: Path) -> set[str] | None:
         return {str(f["file"]).split("/")[0] for f in d["files"]}
     except (OSError, ValueError, KeyError, TypeError):
         return None
+
+
+#: Ctrl-C and SIGTERM seen since :func:`catch_interrupts` (by its handler)
+_interrupts = 0
+
+
+def _on_interrupt(signum, frame):
+    global _interrupts
+    _interrupts += 1
+    raise KeyboardInterrupt
+
+
+def _quiet_unraisable(unraisable) -> None:
+    """An interrupt that landed in a finaliser or weakref callback is counted already (the
+    run stops at its commit): no "Exception ignored" traceback for it."""
+    if not isinstance(unraisable.exc_value, KeyboardInterrupt):
+        sys.__unraisablehook__(unraisable)
+
+
+def catch_interrupts() -> None:
+    """Make Ctrl-C and SIGTERM raise KeyboardInterrupt and be counted (main thread; the CLI).
+
+    Python swallows an exception raised while a finaliser or weakref callback runs (it only
+    prints it), so an interrupt arriving there would let the run finish and commit; counted,
+    it makes :func:`output_folder` discard the run at its commit instead."""
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, _on_interrupt)
+    sys.unraisablehook = _quiet_unraisable
 
 
 @contextmanager
@@ -378,11 +407,14 @@ def output_folder(path, *, info: dict | None = None) -> Iterator[Output]:
     except OSError as exc:
         _remove_created(created)
         raise OutputError(f"cannot write to {target}: {_os_message(exc)}") from None
+    seen = _interrupts
     try:
         _recover(parent, name, real)
         tmp.mkdir()
         out = Output(tmp, target, dict(info or {}))
         yield out
+        if _interrupts != seen:  # an interrupt Python swallowed (see catch_interrupts)
+            raise KeyboardInterrupt
         _commit(out, real, aside)
     except KeyboardInterrupt:
         _discard(tmp, created, real)
