@@ -58,6 +58,26 @@ def _coef_csr(coef, nj, nl, csr):
 
 
 @njit(cache=True)
+def _add_cut(nj, csr, C_O, lam, W, out):
+    """out (nj, 6) = W + the cut multipliers' wrenches at O, sum over m of coef[j, m] C_O[:, m]
+    lam[m] (from ``csr``). The six components are independent sums: one pass over each joint's
+    nonzero coefficients keeps the loop's trip count to one per joint and the additions out of
+    one long dependency chain (a loop per component was 4x slower, latency- and branch-bound)."""
+    for j in range(nj):
+        x0, x1, x2, x3, x4, x5 = W[j, 0], W[j, 1], W[j, 2], W[j, 3], W[j, 4], W[j, 5]
+        for p in range(int(csr[j]), int(csr[j + 1]), 2):
+            m = int(csr[p])
+            lm = csr[p + 1] * lam[m]
+            x0 += C_O[0, m] * lm
+            x1 += C_O[1, m] * lm
+            x2 += C_O[2, m] * lm
+            x3 += C_O[3, m] * lm
+            x4 += C_O[4, m] * lm
+            x5 += C_O[5, m] * lm
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3], out[j, 4], out[j, 5] = x0, x1, x2, x3, x4, x5
+
+
+@njit(cache=True)
 def _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g):
     """The friction scalars' own wrenches at O, fj (nj, 6), and their direct part of the joint
     wrenches, g (nj, 6): a cut joint carries its own friction, a tree joint minus the cut
@@ -129,13 +149,7 @@ def _friction_part(
             for m in range(nl):
                 acc += E[k, m] * lam_s[m]
             tau_s[a] = acc
-    for j in range(nj):
-        for i in range(rows):
-            acc = g[j, i]
-            for p in range(int(csr[j]), int(csr[j + 1]), 2):
-                m = int(csr[p])
-                acc += csr[p + 1] * C_O[i, m] * lam_s[m]
-            X[j, i] = acc
+    _add_cut(nj, csr, C_O, lam_s, g, X)
 
 
 @njit(cache=True)
@@ -551,11 +565,16 @@ def solve_sample(
         for i in range(6):
             Wc[j, i] = 0.0
         if joint_i[j, 2] != 0:
-            for b in range(nb):
+            x0, x1, x2, x3, x4, x5 = 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+            for b in range(nb):  # sub is 0/1: no branch on it (a data-dependent one is dearer)
                 sb = sub[j, b]
-                if sb != 0.0:
-                    for i in range(6):
-                        Wc[j, i] += sb * R0[b, i]
+                x0 += sb * R0[b, 0]
+                x1 += sb * R0[b, 1]
+                x2 += sb * R0[b, 2]
+                x3 += sb * R0[b, 3]
+                x4 += sb * R0[b, 4]
+                x5 += sb * R0[b, 5]
+            Wc[j, 0], Wc[j, 1], Wc[j, 2], Wc[j, 3], Wc[j, 4], Wc[j, 5] = x0, x1, x2, x3, x4, x5
 
     # ---- free directions as twists at O, the reduced system
     for k in range(nfree):
@@ -582,14 +601,15 @@ def solve_sample(
             acc += twist[k, i] * Wc[j, i]
         E0[k] = acc
         for m_ in range(nl):
-            cm = coef[j, m_]
-            if cm == 0.0:
-                E[k, m_] = 0.0
-            else:
-                acc = 0.0
-                for i in range(6):
-                    acc += twist[k, i] * C_O[i, m_]
-                E[k, m_] = cm * acc
+            E[k, m_] = 0.0
+        t0, t1, t2 = twist[k, 0], twist[k, 1], twist[k, 2]
+        t3, t4, t5 = twist[k, 3], twist[k, 4], twist[k, 5]
+        for p_ in range(int(csr[j]), int(csr[j + 1]), 2):
+            m_ = int(csr[p_])
+            E[k, m_] = csr[p_ + 1] * (
+                t0 * C_O[0, m_] + t1 * C_O[1, m_] + t2 * C_O[2, m_]
+                + t3 * C_O[3, m_] + t4 * C_O[4, m_] + t5 * C_O[5, m_]
+            )  # fmt: skip
     # A: the free (non-actuated) rows; Gauss-Jordan inverse with partial pivoting
     rr = 0
     for k in range(nfree):
@@ -675,13 +695,7 @@ def solve_sample(
             for m_ in range(nl):
                 acc += E[k, m_] * lam0[m_]
             tau0[ai] = acc
-    for j in range(nj):
-        for i in range(6):
-            acc = Wc[j, i]
-            for p_ in range(int(csr[j]), int(csr[j + 1]), 2):
-                m_ = int(csr[p_])
-                acc += csr[p_ + 1] * C_O[i, m_] * lam0[m_]
-            W0[j, i] = acc
+    _add_cut(nj, csr, C_O, lam0, Wc, W0)
     # W0 to the joint centres
     for j in range(nj):
         c0, c1, c2 = centre[j, 0], centre[j, 1], centre[j, 2]
@@ -767,11 +781,12 @@ def solve_sample(
                 for f in range(nf):
                     s[f] = s_new[f]
             if not newton:
-                for m_ in range(nl):
-                    acc = 0.0
-                    for f in range(nf):
-                        acc += Lam[m_, f] * s[f]
-                    lam_s[m_] = acc
+                for m_ in range(nl):  # as independent sums over f, not one chain per m
+                    lam_s[m_] = 0.0
+                for f in range(nf):
+                    sf = s[f]
+                    for m_ in range(nl):
+                        lam_s[m_] += Lam[m_, f] * sf
                 for k in range(nfree):
                     ai = free_i[k, 3]
                     if ai >= 0:
@@ -847,13 +862,7 @@ def solve_sample(
             )  # fmt: skip
         elif want_W:  # lam_s = Lam s of the last step
             _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g)
-            for j in range(nj):
-                for i in range(6):
-                    acc = g[j, i]
-                    for p_ in range(int(csr[j]), int(csr[j + 1]), 2):
-                        m_ = int(csr[p_])
-                        acc += csr[p_ + 1] * C_O[i, m_] * lam_s[m_]
-                    X[j, i] = acc
+            _add_cut(nj, csr, C_O, lam_s, g, X)
         # the forces of the last iterate (the same whichever outputs are asked for)
         for i in range(na):
             tau_out[i] = mon[i]
