@@ -159,3 +159,23 @@ def test_every_machine_has_a_compiled_closed_loop(name):
     got = sim.simulate(plant, ctrls, tr, backend="numba", **kw)
     for f in ("q", "qd", "tau"):
         assert _rel(getattr(got, f), getattr(ref, f)) <= RTOL_SIM, f
+
+
+@pytest.mark.parametrize(("name", "push"), [("delta", 3e4), ("prs3", 1e5)])
+def test_generic_closed_loop_limit_error_as_numpy(name, push):
+    """A generic machine pushed out of its workspace (delta: a crank angle, prs3: a ball's cone)
+    stops with the numpy path's error and instant: the compiled screen clears the states far
+    from every limit and the exact check runs on the rest."""
+    model = pkmdyn.load_model(name)
+    tr = pkmdyn.mechanisms.default_path(model, dt=1e-3).until(0.05)
+    gains = sim.Gains.from_model(model)
+    c = sim.make_controller("pd", model, tr, gains=gains, wrench_ext=model.wrench_ext)
+    big = [sim.FeedforwardPD(c.name, c.t, c.q_d, c.qd_d, c.tau_ff + push * np.array([1, -1, 1]),
+                             c.JinvT, c.gains)]  # fmt: skip
+    kw = {"wrench_ext": model.wrench_ext, "dt_plant": 2.5e-4, "method": "verlet"}
+    plant = sim.Plant(model, None)
+    with pytest.raises(pkmdyn.errors.LimitError) as ref:
+        sim.simulate(plant, big, tr, **kw)
+    with pytest.raises(pkmdyn.errors.LimitError) as got:
+        simulate_compiled(plant, big, tr, **kw)
+    assert str(got.value) == str(ref.value)

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from pkmdyn.dynamics.reference import _com_jacobian, _stack_unit_velocities
+from pkmdyn.errors import LimitError
 from pkmdyn.mechanisms import default_path, mechanism_for
 from pkmdyn.mechanisms.generic import Generic
 from pkmdyn.mechanisms.generic import kernel as K
@@ -97,3 +98,60 @@ def test_kernel_cold_start_keeps_the_reference_branch():
             assert np.abs(out[1] - ref.r[0]).max() < 1e-10
         else:
             assert status in (1, 2, 3)
+
+
+def test_inv_cond_bound_is_a_lower_bound_within_n():
+    """The screen's bound of the singularity measure: 1 / (sqrt(n) ||A^-1||_F) of the
+    column-scaled matrix lies in [measure / n, measure] (SVD), on random matrices from well to
+    badly conditioned (to 1e-9 plus the round-off of both, 1e-14 over the measure); ~0 for
+    a singular one."""
+    from pkmdyn.mechanisms.generic import _inv_cond
+
+    rng = np.random.default_rng(4)
+    for n in (2, 5, 18):
+        for decades in (0, 4, 8, 12):
+            U, _ = np.linalg.qr(rng.normal(size=(n, n)))
+            V, _ = np.linalg.qr(rng.normal(size=(n, n)))
+            A = U @ np.diag(np.logspace(0, -decades, n)) @ V * rng.uniform(0.1, 10, n)
+            want = _inv_cond(A[None])[0]
+            got, sign = K._inv_cond_bound(A.copy(), n, np.zeros(n), np.zeros(n))
+            tol = 1e-9 + 1e-14 / want  # both carry round-off of ~eps times the condition
+            assert want / n * (1 - tol) <= got <= want * (1 + tol), (n, decades)
+            assert sign == np.sign(np.linalg.det(A))
+    A = rng.normal(size=(4, 4))
+    A[:, 3] = A[:, 0]
+    assert K._inv_cond_bound(A, 4, np.zeros(4), np.zeros(4))[0] < 1e-14
+
+
+def _refusal(mech, q):
+    """The error check_limits(inverse(q)) raises for the state q, or None."""
+    from pkmdyn.errors import ConvergenceError, LimitError, SingularityError
+
+    try:
+        mech.check_limits(mech.inverse(q[None]), None, source="test")
+    except (LimitError, SingularityError, ConvergenceError) as e:
+        return type(e)
+    return None
+
+
+def test_screen_flags_every_state_the_exact_check_refuses(case):
+    """Generic.screen_limits never clears a state that check_limits (numpy) refuses, on
+    sequences along the path and ramping away from it past a limit and on until the machine
+    cannot follow; and it clears the whole path (a useful screen, not one that flags
+    everything)."""
+    model, mech, q, _, _ = case
+    span = np.ptp(q, axis=0) + np.abs(q).max(axis=0) + 1e-3
+    ramp = 3.0 * np.linspace(0.0, 1.0, q.shape[0])[:, None] ** 3
+    alt = np.array([1.0, -1.0] * 3)[: q.shape[1]]
+    seqs = np.stack([q, q + ramp * span, q - ramp * span[::-1], q + ramp * span * alt])
+    flags = mech.screen_limits(seqs)
+    assert not flags[0].any()
+    why = [[_refusal(mech, x) for x in s] for s in seqs]
+    refused = np.array([[w is not None for w in s] for s in why])
+    # the ramps leave the workspace past a limit (and then where the machine cannot follow)
+    assert any(LimitError in s for s in why)
+    assert not (refused & ~flags).any(), np.argwhere(refused & ~flags)
+    # a margin or threshold larger than the machine flags everything it touches
+    if mech._limits["stroke_v"].size or mech._limits["angle_v"].size or mech._limits["cones"]:
+        assert mech.screen_limits(seqs[:1], margin=1e3).all()
+    assert mech.screen_limits(seqs[:1], threshold=1.0).all()

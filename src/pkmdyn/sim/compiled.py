@@ -9,7 +9,8 @@ evaluation) — runs in one ``@njit`` function over arrays; the controllers run 
 The measurement noise is drawn beforehand in numpy with the same generator sequence as
 :func:`pkmdyn.sim.simulate` (one ``rng.normal(0, noise, (C, nq))`` per control instant), so
 the results match. Limits are checked on the recorded states afterwards (vectorised), with
-the same message and first instant as the numpy path. Needs numba, a mechanism with
+the same message and first instant as the numpy path (generic machines: a compiled screen
+clears the states far from every limit first). Needs numba, a mechanism with
 compiled kinematics (``dynamics.solver.KINEMATICS``: every machine in the generic form, and the
 3-UPS/UP and 6-UPS closed forms) and :class:`~pkmdyn.sim.FeedforwardPD` controllers.
 """
@@ -271,18 +272,29 @@ def _controller_arrays(controllers, K: int, nq: int, na: int):
 
 def _first_bad_instant(mech, Q, QD, k_end: int) -> int | None:
     """The first control instant <= k_end at which some controller's state violates a limit
-    (None: none), by bisection on vectorised checks of prefixes."""
+    (None: none): by bisection on vectorised checks of prefixes, or, for a mechanism with a
+    compiled screen (``screen_limits``: the generic loop closure, whose numpy check costs
+    more than the loop), by the exact check at the instants the screen cannot clear only."""
     nq = Q.shape[2]
 
-    def bad_upto(k: int) -> bool:
-        qq = np.ascontiguousarray(Q[:, : k + 1].transpose(1, 0, 2)).reshape(-1, nq)
-        vv = np.ascontiguousarray(QD[:, : k + 1].transpose(1, 0, 2)).reshape(-1, nq)
+    def bad(qq, vv) -> bool:
         try:
             mech.check_limits(mech.inverse(qq, vv), None, source="plant")
         except (LimitError, SingularityError):
             return True
         return False
 
+    def bad_upto(k: int) -> bool:
+        qq = np.ascontiguousarray(Q[:, : k + 1].transpose(1, 0, 2)).reshape(-1, nq)
+        vv = np.ascontiguousarray(QD[:, : k + 1].transpose(1, 0, 2)).reshape(-1, nq)
+        return bad(qq, vv)
+
+    if hasattr(mech, "screen_limits"):
+        maybe = mech.screen_limits(Q[:, : k_end + 1]).any(axis=0)
+        for k in np.flatnonzero(maybe):
+            if bad(Q[:, k], QD[:, k]):
+                return int(k)
+        return None
     if not bad_upto(k_end):
         return None
     lo, hi = 0, k_end

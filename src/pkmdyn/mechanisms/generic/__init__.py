@@ -89,6 +89,7 @@ class Generic(Mechanism):
                 "coordinates or the actuators (choose another reference pose)"
             )
         self._limits = _limits(model, kt)
+        self._screen = None  # packed by screen_limits on first use
 
     # ------------------------------------------------------------------ positions
     def _start(self, N):
@@ -292,6 +293,46 @@ class Generic(Mechanism):
                 scale=180.0 / np.pi,
             )
         self._check_singular(kin.q, t, source, sm=self.singularity_measure(kin.q, kin=kin))
+
+    def screen_limits(self, q, *, threshold: float = 1e-6, margin: float = 1e-7) -> np.ndarray:
+        """Which states of sequences q (C, K, nq) may fail :meth:`check_limits`, compiled.
+
+        A conservative screen for long runs (the compiled closed loop checks its states with
+        it): each sequence is solved in order, warm-started; a state is False only where
+        every stroke, joint angle and cone limit holds with ``margin`` [m or rad] to spare
+        and a lower bound of the singularity measure (sqrt(n) ||A^-1||_F, columns scaled) is
+        above twice ``threshold``, so only the True states need the exact check. Also True
+        where the loop closure does not converge or lands in another assembly mode.
+
+        Returns
+        -------
+        ndarray (C, K) bool
+        """
+        from .kernel import params, screen
+
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.ndim != 3 or q.shape[2] != self.nq:
+            raise InputError(f"q must be (C, K, {self.nq}) sequences, got {q.shape}")
+        if self._screen is None:
+            lim = self._limits
+            cones = lim["cones"]
+            ci = np.zeros((len(cones), 3), np.int64)
+            cf = np.zeros((len(cones), 16))
+            for i, (_, p, c, ap, ac, R0, amax) in enumerate(cones):
+                ci[i] = p, c, ap is not None
+                if ap is not None:
+                    cf[i, :6] = *ap, *ac
+                else:
+                    cf[i, 6:15] = np.asarray(R0).ravel()
+                cf[i, 15] = amax
+            lims = (
+                lim["stroke_v"].astype(np.int64), lim["stroke_lo"], lim["stroke_hi"],
+                lim["angle_v"].astype(np.int64), lim["angle_max"], ci, cf,
+            )  # fmt: skip
+            self._screen = (params(self), lims)
+        (geo, idx), lims = self._screen
+        flags = np.zeros(q.shape[:2], dtype=np.bool_)
+        return screen(geo, idx, q, *lims, float(threshold), float(margin), flags)
 
     def cone_angles(self, kin) -> dict:
         """{joint: (angles (N,) [rad], limit [rad])} of the joints with a cone or a spherical

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..._jit import njit, view
 
-__all__ = ["IX", "STATUS", "com_jacobian", "motion", "params", "state_size"]
+__all__ = ["IX", "STATUS", "com_jacobian", "motion", "params", "screen", "state_size"]
 
 #: names of the int header entries (sizes, then offsets of each array in idx / geo)
 IX = (
@@ -809,3 +809,124 @@ def com_jacobian(geo, idx, q, body, Jcom, ks):
             Jcom[b, 3, col] = V0
             Jcom[b, 4, col] = V1
             Jcom[b, 5, col] = V2
+
+
+@njit(cache=True)
+def _inv_cond_bound(A, n, piv, col):
+    """A lower bound of the inverse condition number of A[:n, :n] with its columns scaled to
+    unit norm (the singularity measure): sigma_max <= sqrt(n) (unit columns) and sigma_min >=
+    1 / ||A^-1||_F. A is overwritten by its LU factors. Returns (bound, det sign); (0, 0) where
+    the LU meets a zero pivot."""
+    for k in range(n):
+        s = 0.0
+        for i in range(n):
+            s += A[i, k] * A[i, k]
+        s = 1.0 / max(math.sqrt(s), 1e-300)
+        for i in range(n):
+            A[i, k] *= s
+    sign, small = _lu(A, piv, n)
+    if sign == 0.0 or not (small > 0.0):
+        return 0.0, 0.0
+    fro = 0.0
+    for j in range(n):
+        for i in range(n):
+            col[i] = 1.0 if i == j else 0.0
+        _lu_solve(A, piv, col, n)
+        for i in range(n):
+            fro += col[i] * col[i]
+    if not (fro < np.inf):
+        return 0.0, sign
+    return 1.0 / (math.sqrt(n) * math.sqrt(fro)), sign
+
+
+@njit(cache=True)
+def screen(geo, idx, Q, stroke_v, stroke_lo, stroke_hi, angle_v, angle_max, cone_i, cone_f,
+           threshold, margin, flags):  # fmt: skip
+    """flags (C, K) = True where the state Q[c, k] (nq,) may be past a stroke, joint angle or
+    cone limit, near the singularity ``threshold`` of the measure, or not solved like the
+    numpy path (no convergence, another assembly mode): a conservative screen, False only
+    where every limit holds with ``margin`` [m or rad] to spare and the bound of
+    :func:`_inv_cond_bound` is above twice the threshold. Each controller's states are
+    solved in sequence, warm-started from the previous one.
+
+    ``cone_i`` (n, 3): parent body (-1 ground), child body, 1 for two cone axes or 0 for a
+    ball's rotation; ``cone_f`` (n, 16): parent axis (3), child axis (3), R0 (9), limit [rad]."""
+    g = geo[0]
+    ix = idx
+    nv = ix[NV]
+    C, K = Q.shape[0], Q.shape[1]
+    ks = np.zeros(state_size(idx))
+    M = np.zeros((nv, nv))
+    F = np.zeros(nv)
+    piv = np.zeros(nv)
+    col = np.zeros(nv)
+    zero = np.zeros(max(ix[NQ], ix[NA]))
+    square_b = ix[NR] + ix[NA] == nv
+    sc = _scratch(ix, ks)
+    for c in range(C):
+        ks[0] = 0.0
+        for k in range(K):
+            status, _ = positions(geo, idx, Q[c, k], ks)
+            if status != 0:
+                flags[c, k] = True
+                continue
+            x, _, _, _, R, r, S = _views(ix, ks)
+            bad = False
+            for i in range(stroke_v.size):
+                v = g[ix[G_VREF] + stroke_v[i]] + x[stroke_v[i]]
+                if not (v > stroke_lo[i] + margin and v < stroke_hi[i] - margin):
+                    bad = True
+            for i in range(angle_v.size):
+                v = g[ix[G_VREF] + angle_v[i]] + x[angle_v[i]]
+                if not (abs(v) < angle_max[i] - margin):
+                    bad = True
+            for i in range(cone_i.shape[0]):
+                p, ch = cone_i[i, 0], cone_i[i, 1]
+                cf = cone_f[i]
+                if cone_i[i, 2] != 0:
+                    a0, a1, a2 = cf[0], cf[1], cf[2]
+                    if p >= 0:
+                        a0, a1, a2 = (
+                            R[p, 0, 0] * cf[0] + R[p, 0, 1] * cf[1] + R[p, 0, 2] * cf[2],
+                            R[p, 1, 0] * cf[0] + R[p, 1, 1] * cf[1] + R[p, 1, 2] * cf[2],
+                            R[p, 2, 0] * cf[0] + R[p, 2, 1] * cf[1] + R[p, 2, 2] * cf[2],
+                        )  # fmt: skip
+                    b0 = R[ch, 0, 0] * cf[3] + R[ch, 0, 1] * cf[4] + R[ch, 0, 2] * cf[5]
+                    b1 = R[ch, 1, 0] * cf[3] + R[ch, 1, 1] * cf[4] + R[ch, 1, 2] * cf[5]
+                    b2 = R[ch, 2, 0] * cf[3] + R[ch, 2, 1] * cf[4] + R[ch, 2, 2] * cf[5]
+                    c0, c1, c2 = _cross(a0, a1, a2, b0, b1, b2)
+                    ang = math.atan2(
+                        math.sqrt(c0 * c0 + c1 * c1 + c2 * c2), a0 * b0 + a1 * b1 + a2 * b2
+                    )
+                else:  # E = Rp^T Rc R0^T
+                    E = M[:3, :3]
+                    for u in range(3):
+                        for w in range(3):
+                            acc = 0.0
+                            for m in range(3):
+                                rc_R0t = (
+                                    R[ch, m, 0] * cf[6 + 3 * w] + R[ch, m, 1] * cf[7 + 3 * w]
+                                    + R[ch, m, 2] * cf[8 + 3 * w]
+                                )  # fmt: skip
+                                rp = R[p, m, u] if p >= 0 else (1.0 if m == u else 0.0)
+                                acc += rp * rc_R0t
+                            E[u, w] = acc
+                    s0, s1, s2 = E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]
+                    ang = math.atan2(
+                        0.5 * math.sqrt(s0 * s0 + s1 * s1 + s2 * s2),
+                        0.5 * (E[0, 0] + E[1, 1] + E[2, 2] - 1.0),
+                    )
+                if not (ang < cf[15] - margin):
+                    bad = True
+            if not bad:  # the inverse and the forward problem's Jacobians
+                _system(g, ix, x, R, r, S, zero, 0, F, M, sc)
+                bound, sign = _inv_cond_bound(M, nv, piv, col)
+                if not (bound > 2.0 * threshold) or sign != ix[SIGN]:
+                    bad = True
+                elif square_b:
+                    _system(g, ix, x, R, r, S, zero, 1, F, M, sc)
+                    bound, _ = _inv_cond_bound(M, nv, piv, col)
+                    if not (bound > 2.0 * threshold):
+                        bad = True
+            flags[c, k] = bad
+    return flags
