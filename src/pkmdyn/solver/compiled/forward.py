@@ -558,16 +558,21 @@ def forward_sample(
             acc += Einv[u_, k] * E0[k]
         X0[u_] = -acc
     # joint forces at s = 0 (forces do not depend on the reference point)
-    for j in range(nj):
-        for i in range(3):
-            acc = Wc[j, i]
-            for m_ in range(nl):
-                cm = coef[j, m_]
-                if cm != 0.0:
-                    acc += cm * C_O[i, m_] * X0[m_]
-            for q_ in range(nq):
-                acc += WX[j, i, q_] * X0[nl + q_]
-            F0[j, i] = acc
+    for j in range(nj):  # three independent sums in one pass (one loop per component is
+        x0, x1, x2 = Wc[j, 0], Wc[j, 1], Wc[j, 2]  # latency-bound)
+        for m_ in range(nl):
+            cm = coef[j, m_]
+            if cm != 0.0:
+                xm = cm * X0[m_]
+                x0 += C_O[0, m_] * xm
+                x1 += C_O[1, m_] * xm
+                x2 += C_O[2, m_] * xm
+        for q_ in range(nq):
+            xq = X0[nl + q_]
+            x0 += WX[j, 0, q_] * xq
+            x1 += WX[j, 1, q_] * xq
+            x2 += WX[j, 2, q_] * xq
+        F0[j, 0], F0[j, 1], F0[j, 2] = x0, x1, x2
     use_friction = friction and nf > 0
     if not use_friction:
         for i in range(nq):
