@@ -179,3 +179,22 @@ def test_generic_closed_loop_limit_error_as_numpy(name, push):
     with pytest.raises(pkmdyn.errors.LimitError) as got:
         simulate_compiled(plant, big, tr, **kw)
     assert str(got.value) == str(ref.value)
+
+
+def test_unreachable_plant_pose_is_located_in_time_on_both_backends():
+    """A five-bar driven where its loop cannot close stops with a ConvergenceError naming the
+    control period's start time and the controller, on the numpy loop (it named a 'sample 0'
+    of an internal array before) as on the compiled one."""
+    model = pkmdyn.load_model("fivebar")
+    tr = pkmdyn.mechanisms.default_path(model, dt=1e-3).until(0.05)
+    gains = sim.Gains.from_model(model)
+    c = sim.make_controller("pd", model, tr, gains=gains, wrench_ext=model.wrench_ext)
+    big = [sim.FeedforwardPD(c.name, c.t, c.q_d, c.qd_d, c.tau_ff + [3e3, -3e3], c.JinvT,
+                             c.gains)]  # fmt: skip
+    kw = {"wrench_ext": model.wrench_ext, "dt_plant": 2.5e-4, "method": "verlet"}
+    for backend in ("numpy", "numba"):
+        with pytest.raises(pkmdyn.errors.ConvergenceError) as err:
+            sim.simulate(sim.Plant(model, None), big, tr, backend=backend, **kw)
+        msg = str(err.value)
+        assert msg.startswith("simulation stopped in the control period from t = 0.011 s"), msg
+        assert "'pd'" in msg and "sample" not in msg and "did not converge" in msg, msg

@@ -4,11 +4,13 @@ is tested against; :func:`pkmdyn.sim.simulate` chooses between them."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ..dynamics import forward_dynamics
-from ..errors import InputError
+from ..errors import ConvergenceError, InputError, SingularityError
 from ..mechanisms import mechanism_for
 from ..solver import SolverOptions, law_bank
 from ..solver.friction import LawBank
@@ -75,6 +77,9 @@ def simulate_numpy(
     ------
     InputError, LimitError, SingularityError
         As :func:`pkmdyn.sim.simulate`.
+    ConvergenceError, SingularityError
+        The plant's dynamics cannot be solved within a control period (a pose its kinematics
+        cannot reach, a singular reaction system), with the period's start time.
     """
     if method not in INTEGRATORS:
         raise InputError(f"unknown integrator '{method}' (known: {', '.join(INTEGRATORS)})")
@@ -129,7 +134,10 @@ def _run(plant, controllers, traj, t, sub, h, step, accel, state, method, progre
             tau = sat.clip(tau, k, t[k])
         if k == K - 1:
             break
-        q, qd = step(lambda a, b, tau=tau: accel(a, b, tau), q, qd, h, sub)
+        try:
+            q, qd = step(lambda a, b, tau=tau: accel(a, b, tau), q, qd, h, sub)
+        except (ConvergenceError, SingularityError) as exc:
+            raise _stopped(exc, t[k], names) from None
         if not np.all(np.isfinite(q)):
             raise InputError(f"simulation diverged at t = {t[k + 1]:.6g} s (non-finite state)")
         if progress is not None:
@@ -147,6 +155,20 @@ def _run(plant, controllers, traj, t, sub, h, step, accel, state, method, progre
         coordinates=mech.coordinates,
         coordinate_units=mech.coordinate_units,
         **({} if sat is None else sat.fields()),
+    )
+
+
+def _stopped(exc, tk, names):
+    """The plant's dynamics failed within the control period from tk (a pose the kinematics
+    cannot solve, a singular reaction system): the same error, located in time. The plant
+    steps every controller's state at once, so the message names them all."""
+    who = f"controller '{names[0]}'" if len(names) == 1 else (
+        "one of the controllers " + ", ".join(f"'{n}'" for n in names)
+    )
+    detail = re.sub(r" at sample \d+", "", str(exc))
+    return type(exc)(
+        f"simulation stopped in the control period from t = {tk:.6g} s: the plant under "
+        f"{who}: {detail}"
     )
 
 
@@ -275,7 +297,10 @@ def _run_features(
             b = bank_at(laws)
             probe.clear()
             first.clear()
-            q, qd = step(lambda a, v, tau_n=tau_n, b=b: accel(a, v, tau_n, b), q, qd, h, 1)
+            try:
+                q, qd = step(lambda a, v, tau_n=tau_n, b=b: accel(a, v, tau_n, b), q, qd, h, 1)
+            except (ConvergenceError, SingularityError) as exc:
+                raise _stopped(exc, t[k], names) from None
             for gi in stateful:
                 z[gi] = laws[gi].advance(z[gi], None, first[gi], h)
         if not np.all(np.isfinite(q)):
