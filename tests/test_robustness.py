@@ -7,6 +7,7 @@ memory estimate before a large run. Most commands run in-process through ``pkmdy
 """
 
 import errno
+import io
 import json
 import signal
 import subprocess
@@ -179,6 +180,43 @@ def test_interrupt_swallowed_by_a_finaliser_still_discards_the_run(tmp_path, cap
         sys.unraisablehook = old_hook
     assert sorted(x.name for x in target.iterdir()) == ["previous.txt"]
     assert not list(tmp_path.glob(".run.*"))
+    assert "Exception ignored" not in capsys.readouterr().err
+
+
+def test_swallowed_interrupt_stops_the_run_at_its_next_progress_step(tmp_path, capsys):
+    """The swallowed Ctrl-C also stops the run early: at the end of the step it landed in
+    (StepLog) or at the next progress update, not after the remaining work; and only once (a
+    later run in the same process is not stopped by it)."""
+    import pkmdyn.io.outputs as O
+    from pkmdyn.studies.common import ProgressLines, StepLog, progress_bar
+
+    class Finalised:
+        def __del__(self):
+            O._on_interrupt(signal.SIGINT, None)
+
+    old_int, old_term = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    old_hook = sys.unraisablehook
+    done = []
+    try:
+        O.catch_interrupts()
+        log = StepLog()
+        with pytest.raises(KeyboardInterrupt):
+            for step in ("figures", "tables"):
+                with log.step(step):
+                    Finalised()  # swallowed inside the step
+                    done.append(step)
+        assert done == ["figures"]
+        with log.step("a later run"):  # counted once: it does not stop again
+            pass
+        for update in (progress_bar(None, 10, "work")[0], ProgressLines("work", io.StringIO())):
+            Finalised()
+            with pytest.raises(KeyboardInterrupt):
+                update(1, 10)
+            update(2, 10)
+    finally:
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGTERM, old_term)
+        sys.unraisablehook = old_hook
     assert "Exception ignored" not in capsys.readouterr().err
 
 

@@ -47,6 +47,7 @@ __all__ = [
     "dumps_json",
     "locked_folder",
     "output_folder",
+    "raise_if_interrupted",
 ]
 
 #: name of the file, written last, that lists every file of a run
@@ -150,8 +151,10 @@ def _listed(folder: Path) -> set[str] | None:
         return None
 
 
-#: Ctrl-C and SIGTERM seen since :func:`catch_interrupts` (by its handler)
+#: Ctrl-C and SIGTERM seen by the handler of :func:`catch_interrupts`, and that count when
+#: the handler was set or :func:`raise_if_interrupted` last raised
 _interrupts = 0
+_base = 0
 
 
 def _on_interrupt(signum, frame):
@@ -167,12 +170,25 @@ def _quiet_unraisable(unraisable) -> None:
         sys.__unraisablehook__(unraisable)
 
 
+def raise_if_interrupted() -> None:
+    """KeyboardInterrupt if an interrupt was counted by :func:`catch_interrupts`' handler
+    and swallowed (see there): long runs call this at each progress step, so such a run
+    stops there instead of at its commit. A no-op without the handler (the library)."""
+    global _base
+    if _interrupts > _base:
+        _base = _interrupts
+        raise KeyboardInterrupt
+
+
 def catch_interrupts() -> None:
     """Make Ctrl-C and SIGTERM raise KeyboardInterrupt and be counted (main thread; the CLI).
 
     Python swallows an exception raised while a finaliser or weakref callback runs (it only
     prints it), so an interrupt arriving there would let the run finish and commit; counted,
-    it makes :func:`output_folder` discard the run at its commit instead."""
+    it makes :func:`output_folder` discard the run at its commit instead, and
+    :func:`raise_if_interrupted` stop it at its next progress step."""
+    global _base
+    _base = _interrupts
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, _on_interrupt)
     sys.unraisablehook = _quiet_unraisable

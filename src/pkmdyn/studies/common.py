@@ -15,7 +15,7 @@ import numpy as np
 from ..dynamics import inverse_dynamics
 from ..errors import InputError
 from ..io import write_table
-from ..io.outputs import atomic_write_text, dumps_json
+from ..io.outputs import atomic_write_text, dumps_json, raise_if_interrupted
 from ..mechanisms import mechanism_for
 from ..report import plot_control, plot_drive_forces, plot_kinematics
 from ..sim import Gains, make_controller, simulate, true_friction_plant
@@ -300,6 +300,7 @@ class StepLog:
         def _step():
             t0 = perf_counter()
             yield
+            raise_if_interrupted()
             dt = perf_counter() - t0
             if self.write is not None and dt >= self.min_s:
                 self.write(f"{what}: {dt:.1f} s")
@@ -415,7 +416,7 @@ def progress_bar(console, total, description):
     """A rich progress bar (a no-op without a console or when it is not a terminal, e.g. in
     CI logs) -> (update callable, context)."""
     if console is None or not console.is_terminal:
-        return (lambda k, K: None), nullcontext()
+        return (lambda k, K: raise_if_interrupted()), nullcontext()
     from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
     prog = Progress(
@@ -427,7 +428,12 @@ def progress_bar(console, total, description):
         transient=True,
     )
     task = prog.add_task(description, total=total)
-    return (lambda k, K: prog.update(task, completed=k)), prog
+
+    def update(k, K):
+        raise_if_interrupted()
+        prog.update(task, completed=k)
+
+    return update, prog
 
 
 def _clock(seconds: float) -> str:
@@ -453,6 +459,7 @@ class ProgressLines:
         self.first = True
 
     def __call__(self, done: int, total: int) -> None:
+        raise_if_interrupted()
         frac = done / total if total else 1.0
         if frac < self.next and done < total and not self.first:
             return
