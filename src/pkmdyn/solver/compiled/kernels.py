@@ -62,7 +62,8 @@ def _add_cut(nj, csr, C_O, lam, W, out):
     """out (nj, 6) = W + the cut multipliers' wrenches at O, sum over m of coef[j, m] C_O[:, m]
     lam[m] (from ``csr``). The six components are independent sums: one pass over each joint's
     nonzero coefficients keeps the loop's trip count to one per joint and the additions out of
-    one long dependency chain (a loop per component was 4x slower, latency- and branch-bound)."""
+    one long dependency chain (a loop per component, latency- and branch-bound, was 0.9 us of
+    a 3.4 us frictionless lomp pose; this is 0.5 us faster)."""
     for j in range(nj):
         x0, x1, x2, x3, x4, x5 = W[j, 0], W[j, 1], W[j, 2], W[j, 3], W[j, 4], W[j, 5]
         for p in range(int(csr[j]), int(csr[j + 1]), 2):
@@ -121,10 +122,10 @@ def _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g):
 @njit(cache=True)
 def _friction_part(
     dims, joint_i, coef, kappa, free_i, fric_i, cut_i,
-    centre, s_dir, twist, C_O, E, Ainv, s, rows,
+    centre, s_dir, twist, C_O, E, Ainv, s,
     fj, g, e, lam_s, tau_s, X, csr,
 ):  # fmt: skip
-    """Linear part of the wrenches at O, X (nj, rows), and tau_s (na,) for friction scalars s."""
+    """Linear part of the wrenches at O, X (nj, 6), and tau_s (na,) for friction scalars s."""
     nj, nl, nfree = dims[1], dims[2], dims[4]
     _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g)
     for k in range(nfree):
@@ -858,7 +859,7 @@ def solve_sample(
         if want_W and newton:
             _friction_part(
                 dims, joint_i, coef, kappa, free_i, fric_i, cut_i, centre, s_dir, twist,
-                C_O, E, Ainv, s, 6, fj, g, e, lam_s, tau_s, X, csr,
+                C_O, E, Ainv, s, fj, g, e, lam_s, tau_s, X, csr,
             )  # fmt: skip
         elif want_W:  # lam_s = Lam s of the last step
             _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g)
