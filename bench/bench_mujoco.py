@@ -13,16 +13,20 @@ round, so that a burst of load on the machine hits both sides of it):
   (``ws = s.workspace()`` once, then ``s.inverse_into(ws, ...)``, ``s.forward_into(ws, ...)``:
   no validation, no allocation), and their ratios ``ratio_prepared_inverse``,
   ``ratio_prepared_forward`` to mj_inverse, mj_forward.
-* ``batch_samples_per_s`` (friction converged, tau only) and ``batch_per_mj_inverse`` = samples
-  per mj_inverse call time.
+* ``batch_samples_per_s`` (friction converged, tau only, the default path repeated to about
+  2 x 10^4 samples, on every thread) and ``batch_per_mj_inverse`` = samples per mj_inverse call
+  time, in 7 rounds that each time mj_inverse (one thread) and then the batch: the best round's
+  rate times the best mj_inverse time (the issue's figure, kept conservative because the two
+  sides use different threads); ``batch_per_mj_inverse_rounds``, the median over the rounds of
+  the ratio within each round, for comparison.
 * ``closed_loop``: the paper's closed loop (1 s of the paper circle, or of the machine's default
   path where it has none; plant 10 kHz velocity Verlet, controller 1 kHz, the three controllers at
   once: 3 x 10^4 plant steps, ``simulate_compiled``, the plant's limit check included) beside
   as many MuJoCo ``mj_step`` calls (semi-implicit Euler, one evaluation per step like the
   plant's Verlet, run by ``mujoco.rollout`` in C), both on every thread (pkmdyn runs the
   controllers' loops in parallel, rollout one MjData per thread) and neither paying Python per
-  step: wall time per plant step ``pkmdyn_us_per_step``, ``mj_step_us`` and their ``ratio``
-  (the issue's target: <= 1).
+  step: wall time per plant step ``pkmdyn_us_per_step``, ``mj_step_us`` (best of 3 rounds
+  that each run both) and their ``ratio`` (the median of the rounds'; the issue's target: <= 1).
 * ``newton_steps``: Newton steps per pose of the generic loop closure along the default path,
   warm-started from the previous sample (median, max); None for a closed-form mechanism.
 * ``ratio_inverse``, ``ratio_forward``: pkmdyn time / MuJoCo time (the issue's targets: <= 1).
@@ -66,7 +70,8 @@ def per_call_rounds(fs, n, rounds=7):
 
 
 def closed_loop(model, mm, reps: int) -> dict:
-    """The paper's closed loop (see the module docstring) beside as many Euler mj_steps."""
+    """The paper's closed loop (see the module docstring) beside as many Euler mj_steps, timed
+    in ``reps`` interleaved rounds (times: the best round; ratio: the median of the rounds')."""
     import mujoco
     from mujoco import rollout
 
@@ -76,11 +81,6 @@ def closed_loop(model, mm, reps: int) -> dict:
     tr, ctrls, plant, kw = paper_loop(model, 1.0)
     steps = len(ctrls) * round(tr.duration / 1e-4)
     simulate_compiled(plant, ctrls, tr, **kw)  # load the compiled loop
-    t_pk = np.inf
-    for _ in range(reps):
-        t0 = time.perf_counter()
-        simulate_compiled(plant, ctrls, tr, **kw)
-        t_pk = min(t_pk, time.perf_counter() - t0)
     mm.opt.integrator = mujoco.mjtIntegrator.mjINT_EULER
     mm.opt.timestep = 1e-4
     datas = [mujoco.MjData(mm) for _ in range(get_num_threads())]
@@ -93,19 +93,44 @@ def closed_loop(model, mm, reps: int) -> dict:
         mujoco.mj_getState(mm, d, row, spec)
     ctrl = np.zeros((len(ctrls), steps // len(ctrls), mm.nu))
     rollout.rollout(mm, datas, state, ctrl)
-    t_mj = np.inf
-    for _ in range(reps):
+    t = np.empty((reps, 2))
+    for r in range(reps):
         t0 = time.perf_counter()
+        simulate_compiled(plant, ctrls, tr, **kw)
+        t1 = time.perf_counter()
         rollout.rollout(mm, datas, state, ctrl)
-        t_mj = min(t_mj, time.perf_counter() - t0)
+        t[r] = t1 - t0, time.perf_counter() - t1
+    t_pk, t_mj = t.min(axis=0)
     return {
         "duration_s": float(tr.duration),
         "plant_steps": steps,
         "pkmdyn_us_per_step": t_pk / steps * 1e6,
         "mj_step_us": t_mj / steps * 1e6,
-        "ratio": t_pk / t_mj,
+        "ratio": float(np.median(t[:, 0] / t[:, 1])),
         "threads": get_num_threads(),
     }
+
+
+def batch_rounds(s, tr, we, mm, d, n, rounds=7, samples=20000):
+    """The friction-converged batch (tau only) of the default path repeated to about
+    ``samples`` samples, each round timed after ``n`` mj_inverse calls: (samples/s of the best
+    round, samples per mj_inverse time of the best rounds, the median over the rounds of
+    samples per mj_inverse time within the round)."""
+    import mujoco
+
+    rep = max(1, samples // tr.t.size)
+    q, qd, qdd = (np.ascontiguousarray(np.tile(x, (rep, 1))) for x in (tr.q, tr.qd, tr.qdd))
+    s.inverse(q, qd, qdd, we)
+    t = np.empty((rounds, 2))
+    for r in range(rounds):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            mujoco.mj_inverse(mm, d)
+        t1 = time.perf_counter()
+        s.inverse(q, qd, qdd, we)
+        t[r] = (t1 - t0) / n, time.perf_counter() - t1
+    sps = q.shape[0] / t[:, 1]
+    return float(sps.max()), float(sps.max() * t[:, 0].min()), float(np.median(sps * t[:, 0]))
 
 
 def newton_steps(model, tr):
@@ -176,15 +201,8 @@ def main(quick: bool = False) -> None:
         r_inv, r_fwd, r_pinv, r_pfwd = (
             float(np.median(t[:, i] / t[:, j])) for i, j in ((2, 0), (3, 1), (4, 0), (5, 1))
         )
-        s.inverse(tr.q, tr.qd, tr.qdd, we)
-        t0 = time.perf_counter()
         reps = 1 if quick else 3
-        best = np.inf
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            s.inverse(tr.q, tr.qd, tr.qdd, we)
-            best = min(best, time.perf_counter() - t0)
-        sps = tr.t.size / best
+        sps, per_mj, per_mj_rounds = batch_rounds(s, tr, we, mm, d, n, 2 if quick else 7)
         steps = newton_steps(model, tr)
         loop = closed_loop(model, mm, reps)
         entry = {
@@ -199,7 +217,8 @@ def main(quick: bool = False) -> None:
             "ratio_prepared_inverse": r_pinv,
             "ratio_prepared_forward": r_pfwd,
             "batch_samples_per_s": sps,
-            "batch_per_mj_inverse": sps * mj_inv * 1e-6,
+            "batch_per_mj_inverse": per_mj,
+            "batch_per_mj_inverse_rounds": per_mj_rounds,
             "closed_loop": loop,
             "newton_steps": steps,
             "mechanism": model.mechanism,
@@ -209,7 +228,7 @@ def main(quick: bool = False) -> None:
         print(
             f"{name:8} {mj_inv:10.2f} {inv:9.1f} {r_inv:6.1f} {mj_fwd:10.2f} {fwd:9.1f} "
             f"{r_fwd:6.1f} {pinv:8.1f} {r_pinv:6.1f} {pfwd:8.1f} "
-            f"{r_pfwd:6.1f} {sps:9.0f} {sps * mj_inv * 1e-6:10.2f} "
+            f"{r_pfwd:6.1f} {sps:9.0f} {per_mj:10.2f} "
             f"{loop['pkmdyn_us_per_step']:9.1f} {loop['mj_step_us']:7.2f} {loop['ratio']:6.1f} "
             f"{ns:>7}"
         )
