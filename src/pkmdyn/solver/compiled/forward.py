@@ -558,21 +558,10 @@ def forward_sample(
             acc += Einv[u_, k] * E0[k]
         X0[u_] = -acc
     # joint forces at s = 0 (forces do not depend on the reference point)
-    for j in range(nj):  # three independent sums in one pass (one loop per component is
-        x0, x1, x2 = Wc[j, 0], Wc[j, 1], Wc[j, 2]  # latency-bound)
-        for m_ in range(nl):
-            cm = coef[j, m_]
-            if cm != 0.0:
-                xm = cm * X0[m_]
-                x0 += C_O[0, m_] * xm
-                x1 += C_O[1, m_] * xm
-                x2 += C_O[2, m_] * xm
-        for q_ in range(nq):
-            xq = X0[nl + q_]
-            x0 += WX[j, 0, q_] * xq
-            x1 += WX[j, 1, q_] * xq
-            x2 += WX[j, 2, q_] * xq
-        F0[j, 0], F0[j, 1], F0[j, 2] = x0, x1, x2
+    for j in range(nj):
+        F0[j, 0], F0[j, 1], F0[j, 2] = _add_unknowns(
+            j, nl, nq, coef, C_O, WX, X0, Wc[j, 0], Wc[j, 1], Wc[j, 2]
+        )
     use_friction = friction and nf > 0
     if not use_friction:
         for i in range(nq):
@@ -678,6 +667,25 @@ def forward_sample(
         qdd_out[i] = mon[i]
 
 
+@njit(cache=True, inline="always")
+def _add_unknowns(j, nl, nq, coef, C_O, WX, X, x0, x1, x2):
+    """(x0, x1, x2) + joint j's force from the unknowns X (the multipliers, then qdd): three
+    independent sums in one pass over each (one loop per component is latency-bound)."""
+    for m_ in range(nl):
+        cm = coef[j, m_]
+        if cm != 0.0:
+            xm = cm * X[m_]
+            x0 += C_O[0, m_] * xm
+            x1 += C_O[1, m_] * xm
+            x2 += C_O[2, m_] * xm
+    for q_ in range(nq):
+        xq = X[nl + q_]
+        x0 += WX[j, 0, q_] * xq
+        x1 += WX[j, 1, q_] * xq
+        x2 += WX[j, 2, q_] * xq
+    return x0, x1, x2
+
+
 @njit(cache=True)
 def _forces(dims, coef, C_O, WX, gsel, fO, F0, Xs, s, Xsol, F, load):
     """Joint forces F (nj, 3) [N] and their magnitudes ``load`` at friction scalars s, with
@@ -698,18 +706,7 @@ def _forces(dims, coef, C_O, WX, gsel, fO, F0, Xs, s, Xsol, F, load):
                 x0 += gs * fO[f, 0]
                 x1 += gs * fO[f, 1]
                 x2 += gs * fO[f, 2]
-        for q_ in range(nq):
-            xq = Xsol[nl + q_]
-            x0 += WX[j, 0, q_] * xq
-            x1 += WX[j, 1, q_] * xq
-            x2 += WX[j, 2, q_] * xq
-        for m_ in range(nl):
-            cm = coef[j, m_]
-            if cm != 0.0:
-                xm = cm * Xsol[m_]
-                x0 += C_O[0, m_] * xm
-                x1 += C_O[1, m_] * xm
-                x2 += C_O[2, m_] * xm
+        x0, x1, x2 = _add_unknowns(j, nl, nq, coef, C_O, WX, Xsol, x0, x1, x2)
         F[j, 0], F[j, 1], F[j, 2] = x0, x1, x2
         load[j] = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
 
