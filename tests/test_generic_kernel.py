@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from pkmdyn.dynamics.reference import _com_jacobian, _stack_unit_velocities
-from pkmdyn.errors import LimitError
+from pkmdyn.errors import ConvergenceError, LimitError, SingularityError
 from pkmdyn.mechanisms import default_path, mechanism_for
 from pkmdyn.mechanisms.generic import Generic
 from pkmdyn.mechanisms.generic import kernel as K
@@ -125,8 +125,6 @@ def test_inv_cond_bound_is_a_lower_bound_within_n():
 
 def _refusal(mech, q):
     """The error check_limits(inverse(q)) raises for the state q, or None."""
-    from pkmdyn.errors import ConvergenceError, LimitError, SingularityError
-
     try:
         mech.check_limits(mech.inverse(q[None]), None, source="test")
     except (LimitError, SingularityError, ConvergenceError) as e:
