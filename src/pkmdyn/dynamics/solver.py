@@ -304,25 +304,31 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
     # (Workspace), so a call never compiles in a servo loop
 
     @njit(cache=True)
-    def _inv_prepared(fb, ib, kind, nq, q, qd, qdd, wext, flags, work, tau_out, W_out, info):
+    def _inv_prepared(fb, ib, q, qd, qdd, wext, flags, work, tau_out, W_out, info):
         """:func:`_inv_single_packed` if q, qd, qdd have nq entries and wext 6, else status
-        :data:`STATUS_SHAPE`."""
+        :data:`STATUS_SHAPE`; returns the status. The kinematics' kind and nq are read from
+        the blob's header (:func:`~pkmdyn.solver.compiled.pack`): each argument of a call from
+        Python costs numba's dispatch about 50 ns."""
+        kind, nq = ib[14], ib[15]
         if q.shape[0] != nq or qd.shape[0] != nq or qdd.shape[0] != nq or wext.shape[0] != 6:
             info[1] = STATUS_SHAPE
-            return
+            return info[1]
         _inv_single_packed(fb, ib, kind, q, qd, qdd, wext, flags, work, tau_out, W_out, info)
+        return info[1]
 
     @njit(cache=True)
-    def _fd_prepared(fb, ib, kind, nq, q, qd, tau, wext, flags, s, work, qdd_out, info):
+    def _fd_prepared(fb, ib, q, qd, tau, wext, flags, s, work, qdd_out, info):
         """:func:`_fd_single_packed` if q, qd have nq entries, tau na and wext 6, else status
-        :data:`STATUS_SHAPE`."""
+        :data:`STATUS_SHAPE`; returns the status (as :func:`_inv_prepared`)."""
+        kind, nq = ib[14], ib[15]
         if (
             q.shape[0] != nq or qd.shape[0] != nq or tau.shape[0] != ib[5]
             or wext.shape[0] != 6
         ):  # fmt: skip
             info[1] = STATUS_SHAPE
-            return
+            return info[1]
         _fd_single_packed(fb, ib, kind, q, qd, tau, wext, flags, s, work, qdd_out, info)
+        return info[1]
 
 else:  # pragma: no cover
     KINEMATICS = {}
@@ -417,7 +423,7 @@ class Solver:
                 kind, params = comp
                 geo, idx = params(self.mech)
                 self._kin = (np.int64(kind), geo, idx)
-                self._packed = compiled.pack(low, kin=(geo, idx))
+                self._packed = compiled.pack(low, kin=(geo, idx), kind=kind, nq=self.nq)
             nb = low.nb
             # single-pose workspace: motion, solver scratch, info, a zero wrench
             nks = 1 if self._kin is None else int(_ks_size(self._kin[0], self._kin[2]))
@@ -669,7 +675,10 @@ class Solver:
         self._fd_info = np.zeros(2, dtype=np.int64)
         self._fd_packed = None
         if comp is not None:
-            self._fd_packed = compiled_pack(self._low, self._fd_extra, self._kin[1:])
+            kind = int(self._kin[0])
+            self._fd_packed = compiled_pack(
+                self._low, self._fd_extra, self._kin[1:], kind=kind, nq=self.nq
+            )
             self._fd_work = np.zeros(nb * 48 + 2 * n + self._nks + nb * 6 * n + ws)
 
     def _forward_single(self, q, qd, tau, wrench_ext, friction, out):
@@ -875,7 +884,8 @@ class Solver:
         InputError, SingularityError, ConvergenceError
             As :meth:`inverse` (only when the pose fails).
         """
-        self._check_ws(ws)
+        if getattr(ws, "_solver", None) is not self:
+            self._check_ws(ws)
         if not ws._fast:
             res = self.inverse(q, qd, qdd, wrench_ext, friction=ws.friction, outputs=ws.outputs)
             if ws._want_W:
@@ -884,16 +894,14 @@ class Solver:
             else:
                 ws.tau[:] = res
             return
-        info = ws.info
         if wrench_ext is None:
             we, flags = ws._zero6, ws._flags
         else:
             we, flags = wrench_ext, ws._flags | 1
         try:
-            _inv_prepared(
-                ws._fb, ws._ib, ws._kind, ws._nq, q, qd, qdd, we, flags, ws._work, ws.tau,
-                ws.wrench, info,
-            )  # fmt: skip
+            st = _inv_prepared(
+                ws._fb, ws._ib, q, qd, qdd, we, flags, ws._work, ws.tau, ws.wrench, ws.info
+            )
         except TypeError:  # not float64 C-contiguous arrays: converted (allocates)
             n = self.nq
             q, qd, qdd, we = _as_float_arrays(
@@ -901,7 +909,7 @@ class Solver:
             )
             self.inverse_into(ws, q, qd, qdd, None if wrench_ext is None else we)
             return
-        if info[1] != 0:
+        if st:
             self._prepared_fail(ws, "inverse", (q, qd, qdd), we)
 
     def forward_into(self, ws, q, qd, tau, wrench_ext=None) -> None:
@@ -929,19 +937,19 @@ class Solver:
         InputError, SingularityError, ConvergenceError
             As :meth:`forward` (only when the pose fails).
         """
-        self._check_ws(ws)
+        if getattr(ws, "_solver", None) is not self:
+            self._check_ws(ws)
         if not ws._fast:
             ws.qdd[:] = self.forward(q, qd, tau, wrench_ext, friction=ws.friction)
             return
-        info = ws.fd_info
         if wrench_ext is None:
             we, flags = ws._zero6, ws._fd_flags
         else:
             we, flags = wrench_ext, ws._fd_flags | 1
         try:
-            _fd_prepared(
-                ws._fd_fb, ws._fd_ib, ws._kind, ws._nq, q, qd, tau, we, flags, ws._s,
-                ws._fd_work, ws.qdd, info,
+            st = _fd_prepared(
+                ws._fd_fb, ws._fd_ib, q, qd, tau, we, flags, ws._s, ws._fd_work, ws.qdd,
+                ws.fd_info,
             )  # fmt: skip
         except TypeError:
             n = self.nq
@@ -950,7 +958,7 @@ class Solver:
             )
             self.forward_into(ws, q, qd, tau, None if wrench_ext is None else we)
             return
-        if info[1] != 0:
+        if st:
             self._prepared_fail(ws, "forward", (q, qd, tau), we)
 
     def _check_ws(self, ws) -> None:
@@ -1055,12 +1063,12 @@ def _load_prepared(ws: Workspace) -> None:
     z = np.zeros(ws._nq)
     info = np.zeros(3, dtype=np.int64)
     _inv_prepared(
-        ws._fb, ws._ib, ws._kind, ws._nq, z[:0], z, z, ws._zero6, ws._flags,
-        ws._work.copy(), ws.tau.copy(), ws.wrench.copy(), info,
+        ws._fb, ws._ib, z[:0], z, z, ws._zero6, ws._flags, ws._work.copy(), ws.tau.copy(),
+        ws.wrench.copy(), info,
     )  # fmt: skip
     _fd_prepared(
-        ws._fd_fb, ws._fd_ib, ws._kind, ws._nq, z[:0], z, np.zeros_like(ws.tau), ws._zero6,
-        ws._fd_flags, ws._s.copy(), ws._fd_work.copy(), ws.qdd.copy(), info[:2].copy(),
+        ws._fd_fb, ws._fd_ib, z[:0], z, np.zeros_like(ws.tau), ws._zero6, ws._fd_flags,
+        ws._s.copy(), ws._fd_work.copy(), ws.qdd.copy(), info[:2].copy(),
     )  # fmt: skip
     _inv_prepared.disable_compile()
     _fd_prepared.disable_compile()

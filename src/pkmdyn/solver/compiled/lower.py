@@ -300,7 +300,8 @@ def with_newton(low: Lowered, newton: bool) -> Lowered:
 
 
 #: entries of the int blob's header (after ``dims``): forward extras present (0/1), float offset
-#: of the mechanism's geometry, its rows and columns, int offset of its index array, its length
+#: of the mechanism's geometry, its rows and columns, int offset of its index array, its length,
+#: the kinematics kernel's kind and nq (read by the prepared calls)
 PACK_HEADER = 16
 FLOAT_FIELDS = (
     "centre_local", "sub", "coef", "kappa", "free_local", "fric_local", "law", "cut_local",
@@ -309,7 +310,7 @@ FLOAT_FIELDS = (
 INT_FIELDS = ("joint_i", "free_i", "fric_i", "cut_i")
 
 
-def pack(low: Lowered, fd_extra=None, kin=None) -> tuple[np.ndarray, np.ndarray]:
+def pack(low: Lowered, fd_extra=None, kin=None, kind=-1, nq=0) -> tuple[np.ndarray, np.ndarray]:
     """The lowered model in two contiguous blobs, so that one call passes 2 arrays, not ~20.
 
     Parameters
@@ -319,6 +320,8 @@ def pack(low: Lowered, fd_extra=None, kin=None) -> tuple[np.ndarray, np.ndarray]
         The forward kernel's arrays (:func:`~.forward.forward_arrays`).
     kin : (geo float (r, c), idx int (n,)), optional
         A mechanism kinematics kernel's parameters.
+    kind, nq : int, optional
+        That kernel's kind and the number of coordinates, kept in the header (entries 14, 15).
 
     Returns
     -------
@@ -347,7 +350,7 @@ def pack(low: Lowered, fd_extra=None, kin=None) -> tuple[np.ndarray, np.ndarray]
         n_idx = idx.size
         il.append(idx)
     head = np.array(
-        [*low.dims, int(has_fd), off_geo, geo_rc[0], geo_rc[1], off_idx, n_idx, 0, 0],
+        [*low.dims, int(has_fd), off_geo, geo_rc[0], geo_rc[1], off_idx, n_idx, kind, nq],
         dtype=np.int64,
     )
     fb = np.ascontiguousarray(np.concatenate(fl), dtype=np.float64)
