@@ -7,8 +7,12 @@ call in turn (times: the best round; ratios: the median over the rounds of the r
 round, so that a burst of load on the machine hits both sides of it):
 
 * ``mj_inverse_us``, ``mj_forward_us``: one call on the exported model at its keyframe.
-* ``inverse_us``, ``forward_us``: pkmdyn's compiled backend, one pose, friction converged, every
-  reaction (``Solver(model, "numba").inverse(..., outputs="all")``, ``.forward``).
+* ``inverse_us``, ``forward_us``: pkmdyn's compiled backend, one pose per call, friction
+  converged, every reaction (``Solver(model, "numba").inverse(..., outputs="all")``,
+  ``.forward``), the calls stepping through 200 consecutive samples of the default path and
+  back, as a servo loop would (a machine with loop-closure kinematics then takes its usual
+  Newton steps from the previous sample's solution; one pose repeated would take none, which
+  made the generic machines look 1.5-2x faster than they are in a loop).
 * ``prepared_inverse_us``, ``prepared_forward_us``: the same through the prepared calls
   (``ws = s.workspace()`` once, then ``s.inverse_into(ws, ...)``, ``s.forward_into(ws, ...)``:
   no validation, no allocation), and their ratios ``ratio_prepared_inverse``,
@@ -58,15 +62,23 @@ OUT = Path(__file__).resolve().parent / "out" / "bench.json"
 def per_call_rounds(fs, n, rounds=7):
     """Per-call times [µs] of the functions ``fs``, (rounds, len(fs)): every round times each of
     them in turn (n calls), so that a burst of load on this shared machine hits both sides of a
-    ratio taken within one round."""
+    ratio taken within one round. An entry that is a list of m functions (one per sample) is
+    called in the order 0, 1, ..., m - 1, m - 1, ..., 0, 0, 1, ... (consecutive samples)."""
+    seqs = [[f] * n if callable(f) else [f[_bounce(j, len(f))] for j in range(n)] for f in fs]
     t = np.empty((rounds, len(fs)))
     for r in range(rounds):
-        for i, f in enumerate(fs):
+        for i, seq in enumerate(seqs):
             t0 = time.perf_counter()
-            for _ in range(n):
+            for f in seq:
                 f()
             t[r, i] = (time.perf_counter() - t0) / n * 1e6
     return t
+
+
+def _bounce(j, m):
+    """Index j of the sequence 0, 1, ..., m - 1, m - 1, ..., 0, 0, 1, ..."""
+    j %= 2 * m
+    return j if j < m else 2 * m - 1 - j
 
 
 def closed_loop(model, mm, reps: int) -> dict:
@@ -177,22 +189,24 @@ def main(quick: bool = False) -> None:
             mujoco.mj_resetDataKeyframe(mm, d, 0)
         mujoco.mj_forward(mm, d)
         s = Solver(model, "numba")
+        # 200 consecutive samples from a third of the way along the default path
         k = tr.t.size // 3
-        q, qd, qdd = tr.q[k], tr.qd[k], tr.qdd[k]
+        sl = slice(k, min(k + 200, tr.t.size))
+        Q, Qd, Qdd = (np.ascontiguousarray(x[sl], dtype=float) for x in (tr.q, tr.qd, tr.qdd))
         we = model.wrench_ext
-        tau = s.inverse(q, qd, qdd, we)
-        s.forward(q, qd, tau, we)
-        ws = s.workspace(outputs="all")
-        qc, qdc, qddc = (np.ascontiguousarray(x, dtype=float) for x in (q, qd, qdd))
         wec = None if we is None else np.ascontiguousarray(we, dtype=float)
+        Tau = s.inverse(Q, Qd, Qdd, we)
+        s.forward(Q[0], Qd[0], Tau[0], we)
+        ws = s.workspace(outputs="all")
+        ts = range(len(Q))
         t = per_call_rounds(
             [
                 partial(mujoco.mj_inverse, mm, d),
                 partial(mujoco.mj_forward, mm, d),
-                partial(s.inverse, q, qd, qdd, we, outputs="all"),
-                partial(s.forward, q, qd, tau, we),
-                partial(s.inverse_into, ws, qc, qdc, qddc, wec),
-                partial(s.forward_into, ws, qc, qdc, tau, wec),
+                [partial(s.inverse, Q[i], Qd[i], Qdd[i], we, outputs="all") for i in ts],
+                [partial(s.forward, Q[i], Qd[i], Tau[i], we) for i in ts],
+                [partial(s.inverse_into, ws, Q[i], Qd[i], Qdd[i], wec) for i in ts],
+                [partial(s.forward_into, ws, Q[i], Qd[i], Tau[i], wec) for i in ts],
             ],
             n,
         )  # fmt: skip
