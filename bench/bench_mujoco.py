@@ -11,8 +11,8 @@ round, so that a burst of load on the machine hits both sides of it):
   converged, every reaction (``Solver(model, "numba").inverse(..., outputs="all")``,
   ``.forward``), the calls stepping through 200 consecutive samples of the default path and
   back, as a servo loop would (a machine with loop-closure kinematics then takes its usual
-  Newton steps from the previous sample's solution; one pose repeated would take none, which
-  made the generic machines look 1.5-2x faster than they are in a loop).
+  Newton steps from the previous sample's solution; one pose repeated takes none, and the
+  generic machines' prepared inverse ran 10-22% faster that way, in one process, 2026-12-25).
 * ``prepared_inverse_us``, ``prepared_forward_us``: the same through the prepared calls
   (``ws = s.workspace()`` once, then ``s.inverse_into(ws, ...)``, ``s.forward_into(ws, ...)``:
   no validation, no allocation), and their ratios ``ratio_prepared_inverse``,
