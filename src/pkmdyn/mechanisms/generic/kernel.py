@@ -342,7 +342,7 @@ def _system(g, ix, x, R, r, S, target, mode, F, A, sc):
     ``mode`` (0 declared coordinates q, 1 actuator coordinates)."""
     nv, nr = ix[NV], ix[NR]
     anc = ix[ix[O_ANC] : ix[O_ANC] + ix[NB] * nv]
-    for i in range(nv):
+    for i in range(nr, nv):  # the closure rows are written whole below
         for k in range(nv):
             A[i, k] = 0.0
     cc = sc[SC_CC : SC_CC + 6]
@@ -389,8 +389,25 @@ def _system(g, ix, x, R, r, S, target, mode, F, A, sc):
             d0, d1, d2 = _cross(N0, N1, N2, D0, D1, D2)
             e0, e1, e2 = _cross(Pp0, Pp1, Pp2, N0, N1, N2)
             cq[0], cq[1], cq[2], cq[3], cq[4], cq[5] = d0 - e0, d1 - e1, d2 - e2, -N0, -N1, -N2
-        _row(A, i, cc, S, anc, ch, nv, True)
-        _row(A, i, cq, S, anc, p, nv, True)
+        # the child's and the parent's terms in one pass (the child's first, as the sum of two
+        # passes would add them)
+        a0, a1, a2, a3, a4, a5 = cc[0], cc[1], cc[2], cc[3], cc[4], cc[5]
+        b0, b1, b2, b3, b4, b5 = cq[0], cq[1], cq[2], cq[3], cq[4], cq[5]
+        oc = ch * nv
+        op = p * nv
+        for k in range(nv):
+            t = 0.0
+            if anc[oc + k]:
+                t += (
+                    a0 * S[k, 0] + a1 * S[k, 1] + a2 * S[k, 2] + a3 * S[k, 3] + a4 * S[k, 4]
+                    + a5 * S[k, 5]
+                )  # fmt: skip
+            if op >= 0 and anc[op + k]:
+                t += (
+                    b0 * S[k, 0] + b1 * S[k, 1] + b2 * S[k, 2] + b3 * S[k, 3] + b4 * S[k, 4]
+                    + b5 * S[k, 5]
+                )  # fmt: skip
+            A[i, k] = t
     n = ix[NQ] if mode == 0 else ix[NA]
     phi = sc[SC_PHI : SC_PHI + 3]
     Einv = view(sc, SC_PHI + 3, (3, 3))
