@@ -259,7 +259,9 @@ def _poses(g, ix, x, balls, R, r, S, sc):
                     for m in range(3):
                         dj[m] = Rk[m, 0] * e0 + Rk[m, 1] * e1 + Rk[m, 2] * e2 + c[m]
                     _mat3(Rk, Rj, T)
-                    Rj[:, :] = T
+                    for m in range(3):  # not Rj[:, :] = T: numba's slice copy is dearer
+                        for m2 in range(3):
+                            Rj[m, m2] = T[m, m2]
                 else:
                     S[k, 0], S[k, 1], S[k, 2] = 0.0, 0.0, 0.0
                     S[k, 3], S[k, 4], S[k, 5] = w0, w1, w2
@@ -655,7 +657,9 @@ def _apply(ix, x, balls, dx, scale, B, T, ax):
         for m in range(3):
             x[v0 + m] = 0.0
         _mat3(B, balls[kb], T)
-        balls[kb, :, :] = T
+        for m in range(3):
+            for m2 in range(3):
+                balls[kb, m, m2] = T[m, m2]
 
 
 @njit(cache=True)
