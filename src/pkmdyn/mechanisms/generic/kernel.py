@@ -414,6 +414,7 @@ def _system(g, ix, x, R, r, S, target, mode, F, A, sc):
     phi = sc[SC_PHI : SC_PHI + 3]
     Einv = view(sc, SC_PHI + 3, (3, 3))
     e = ix[ix[O_EULER] : ix[O_EULER] + 3]
+    euler_of = -1  # the body whose angles phi, Einv hold (two or three rows share them)
     for i in range(n):
         row = nr + i
         if mode == 0:
@@ -440,7 +441,9 @@ def _system(g, ix, x, R, r, S, target, mode, F, A, sc):
             cc[0], cc[1], cc[2] = _cross(r[idx, 0], r[idx, 1], r[idx, 2], ec0, ec1, ec2)
             cc[3 + comp] = 1.0
         else:
-            _euler(R[idx], e, phi, Einv, sc)
+            if idx != euler_of:
+                _euler(R[idx], e, phi, Einv, sc)
+                euler_of = idx
             d = phi[comp] - target[i]
             F[row] = (d + math.pi) % (2.0 * math.pi) - math.pi
             cc[0], cc[1], cc[2] = Einv[comp, 0], Einv[comp, 1], Einv[comp, 2]
