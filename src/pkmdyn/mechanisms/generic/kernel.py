@@ -566,6 +566,8 @@ def _bias(g, ix, R, r, V, Acc, b, sc):
     phi = sc[SC_PHI : SC_PHI + 3]
     Einv = view(sc, SC_PHI + 3, (3, 3))
     e = ix[ix[O_EULER] : ix[O_EULER] + 3]
+    euler_of = -1  # the body whose wd - Ed phid (r0, r1, r2) and Einv are held
+    r0 = r1 = r2 = 0.0
     for i in range(ix[NQ]):
         kind = ix[ix[O_QKIND] + i]
         idx = ix[ix[O_QINDEX] + i]
@@ -582,7 +584,11 @@ def _bias(g, ix, R, r, V, Acc, b, sc):
             b[nr + i] = (Acc[idx, 3] + t0 + u0, Acc[idx, 4] + t1 + u1, Acc[idx, 5] + t2 + u2)[
                 comp
             ]
-        else:  # phidd = E^-1 (wd - Ed phid)
+        else:  # phidd = E^-1 (wd - Ed phid), once per body
+            if idx == euler_of:
+                b[nr + i] = Einv[comp, 0] * r0 + Einv[comp, 1] * r1 + Einv[comp, 2] * r2
+                continue
+            euler_of = idx
             E = _euler(R[idx], e, phi, Einv, sc)
             pd0 = Einv[0, 0] * w0 + Einv[0, 1] * w1 + Einv[0, 2] * w2
             pd1 = Einv[1, 0] * w0 + Einv[1, 1] * w1 + Einv[1, 2] * w2
