@@ -1041,7 +1041,6 @@ class Workspace:
             return
         solver._fd_setup()
         self._nq = int(nq)
-        self._kind = solver._kin[0]
         self._fb, self._ib = solver._packed
         self._fd_fb, self._fd_ib = solver._fd_packed
         self._work = np.zeros_like(solver._work)

@@ -131,6 +131,14 @@ def _rodrigues(ax, angle, out):
 
 
 @njit(cache=True, inline="always")
+def _set3(dst, src):
+    """dst (3, 3) = src, as loops (numba's slice assignment is dearer)."""
+    for i in range(3):
+        for j in range(3):
+            dst[i, j] = src[i, j]
+
+
+@njit(cache=True, inline="always")
 def _mat3(A, B, out):
     for i in range(3):
         for j in range(3):
@@ -259,9 +267,7 @@ def _poses(g, ix, x, balls, R, r, S, sc):
                     for m in range(3):
                         dj[m] = Rk[m, 0] * e0 + Rk[m, 1] * e1 + Rk[m, 2] * e2 + c[m]
                     _mat3(Rk, Rj, T)
-                    for m in range(3):  # not Rj[:, :] = T: numba's slice copy is dearer
-                        for m2 in range(3):
-                            Rj[m, m2] = T[m, m2]
+                    _set3(Rj, T)
                 else:
                     S[k, 0], S[k, 1], S[k, 2] = 0.0, 0.0, 0.0
                     S[k, 3], S[k, 4], S[k, 5] = w0, w1, w2
@@ -347,8 +353,7 @@ def _system(g, ix, x, R, r, S, target, mode, F, A, sc):
     for i in range(nr, nv):  # the closure rows are written whole below
         for k in range(nv):
             A[i, k] = 0.0
-    cc = sc[SC_CC : SC_CC + 6]
-    cq = sc[SC_CC + 6 : SC_CC + 12]
+    cc = sc[SC_CC : SC_CC + 6]  # a coordinate row's coefficients (closure rows: locals)
     for i in range(nr):
         cut = ix[ix[O_ROWCUT] + i]
         p = ix[ix[O_CUTP] + cut]
@@ -369,8 +374,8 @@ def _system(g, ix, x, R, r, S, target, mode, F, A, sc):
             M2 = R[ch, 2, 0] * m0 + R[ch, 2, 1] * m1 + R[ch, 2, 2] * m2
             F[i] = N0 * M0 + N1 * M1 + N2 * M2
             c0, c1, c2 = _cross(M0, M1, M2, N0, N1, N2)
-            cc[0], cc[1], cc[2], cc[3], cc[4], cc[5] = c0, c1, c2, 0.0, 0.0, 0.0
-            cq[0], cq[1], cq[2], cq[3], cq[4], cq[5] = -c0, -c1, -c2, 0.0, 0.0, 0.0
+            ca0, ca1, ca2, ca3, ca4, ca5 = c0, c1, c2, 0.0, 0.0, 0.0
+            cb0, cb1, cb2, cb3, cb4, cb5 = -c0, -c1, -c2, 0.0, 0.0, 0.0
         else:
             oc, od = ix[G_CUTCP] + 3 * cut, ix[G_CUTCC] + 3 * cut
             a0, a1, a2 = g[oc], g[oc + 1], g[oc + 2]
@@ -387,27 +392,25 @@ def _system(g, ix, x, R, r, S, target, mode, F, A, sc):
             D0, D1, D2 = Pc0 - Pp0, Pc1 - Pp1, Pc2 - Pp2
             F[i] = N0 * D0 + N1 * D1 + N2 * D2
             c0, c1, c2 = _cross(Pc0, Pc1, Pc2, N0, N1, N2)
-            cc[0], cc[1], cc[2], cc[3], cc[4], cc[5] = c0, c1, c2, N0, N1, N2
+            ca0, ca1, ca2, ca3, ca4, ca5 = c0, c1, c2, N0, N1, N2
             d0, d1, d2 = _cross(N0, N1, N2, D0, D1, D2)
             e0, e1, e2 = _cross(Pp0, Pp1, Pp2, N0, N1, N2)
-            cq[0], cq[1], cq[2], cq[3], cq[4], cq[5] = d0 - e0, d1 - e1, d2 - e2, -N0, -N1, -N2
-        # the child's and the parent's terms in one pass (the child's first, as the sum of two
-        # passes would add them)
-        a0, a1, a2, a3, a4, a5 = cc[0], cc[1], cc[2], cc[3], cc[4], cc[5]
-        b0, b1, b2, b3, b4, b5 = cq[0], cq[1], cq[2], cq[3], cq[4], cq[5]
-        oc = ch * nv
-        op = p * nv
+            cb0, cb1, cb2, cb3, cb4, cb5 = d0 - e0, d1 - e1, d2 - e2, -N0, -N1, -N2
+        # the child's (ca) and the parent's (cb) terms in one pass, the child's first as the
+        # sum of two passes would add them
+        och = ch * nv
+        opa = p * nv
         for k in range(nv):
             t = 0.0
-            if anc[oc + k]:
+            if anc[och + k]:
                 t += (
-                    a0 * S[k, 0] + a1 * S[k, 1] + a2 * S[k, 2] + a3 * S[k, 3] + a4 * S[k, 4]
-                    + a5 * S[k, 5]
+                    ca0 * S[k, 0] + ca1 * S[k, 1] + ca2 * S[k, 2] + ca3 * S[k, 3]
+                    + ca4 * S[k, 4] + ca5 * S[k, 5]
                 )  # fmt: skip
-            if op >= 0 and anc[op + k]:
+            if opa >= 0 and anc[opa + k]:
                 t += (
-                    b0 * S[k, 0] + b1 * S[k, 1] + b2 * S[k, 2] + b3 * S[k, 3] + b4 * S[k, 4]
-                    + b5 * S[k, 5]
+                    cb0 * S[k, 0] + cb1 * S[k, 1] + cb2 * S[k, 2] + cb3 * S[k, 3]
+                    + cb4 * S[k, 4] + cb5 * S[k, 5]
                 )  # fmt: skip
             A[i, k] = t
     n = ix[NQ] if mode == 0 else ix[NA]
@@ -666,9 +669,7 @@ def _apply(ix, x, balls, dx, scale, B, T, ax):
         for m in range(3):
             x[v0 + m] = 0.0
         _mat3(B, balls[kb], T)
-        for m in range(3):
-            for m2 in range(3):
-                balls[kb, m, m2] = T[m, m2]
+        _set3(balls[kb], T)
 
 
 @njit(cache=True)
