@@ -321,7 +321,7 @@ def test_workspace_view_is_the_reshaped_slice_and_refuses_outside_its_buffer():
     view past the end or before the start."""
     from pkmdyn._jit import njit, view
 
-    @njit
+    @njit(nrt=True)  # it allocates (the copies)
     def views(a, b):
         x = view(a, 3, (2, 4))
         y = view(a, 11, (2, 3, 2))
@@ -347,3 +347,73 @@ def test_workspace_view_is_the_reshaped_slice_and_refuses_outside_its_buffer():
     for o, n in ((27, 2), (-1, 1), (0, 16)):
         with pytest.raises(IndexError, match="outside its buffer"):
             past(a, o, n)
+
+
+
+def _arrays_in(t):
+    from numba.core import types
+
+    if isinstance(t, types.Array):
+        return True
+    return isinstance(t, types.BaseTuple) and any(_arrays_in(x) for x in t.types)
+
+
+def _counted(decorator):
+    """False for an ``njit(...)`` decorator compiled without reference counting (pkmdyn._jit.njit:
+    the default unless parallel=True, inline="always" or nrt=True)."""
+    import ast
+
+    kw = {k.arg: ast.literal_eval(k.value) for k in getattr(decorator, "keywords", [])}
+    return kw.get("inline") == "always" or bool(kw.get("parallel")) or bool(kw.get("nrt"))
+
+
+def test_kernels_without_reference_counting_return_no_array(lomp):
+    """pkmdyn._jit.njit compiles a kernel without numba's reference counting unless it runs in
+    parallel, is inlined or asks for it. Such a kernel must not return an array: its caller (or
+    Python) would release a reference it was never given. numba refuses to compile one that
+    returns an array it made; this checks the rest: no such kernel returns one of its
+    parameters (the source of every pkmdyn kernel), and no compiled signature of the entry
+    points (inverse, forward, one pose, prepared, batch, on a closed-form and a loop-closure
+    machine) returns an array."""
+    import ast
+    import sys
+    from pathlib import Path
+
+    from numba.core.registry import CPUDispatcher
+
+    kernels = 0
+    for path in sorted(Path(pkmdyn.__file__).parent.rglob("*.py")):
+        for fn in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(fn, ast.FunctionDef):
+                continue
+            jit = [d for d in fn.decorator_list if "njit" in ast.unparse(d)]
+            if not jit or _counted(jit[0]):
+                continue
+            kernels += 1
+            params = {a.arg for a in fn.args.args}
+            for node in ast.walk(fn):
+                if isinstance(node, ast.Return) and node.value is not None:
+                    elts = node.value.elts if isinstance(node.value, ast.Tuple) else [node.value]
+                    bare = {e.id for e in elts if isinstance(e, ast.Name)} & params
+                    assert not bare, (path.name, fn.name, bare)
+    assert kernels >= 40, kernels  # the scan found the kernels
+    for name in ("lomp", "fivebar"):
+        model = pkmdyn.load_model(name)
+        tr = pkmdyn.default_path(model)
+        s = Solver(model, "numba")
+        we = model.wrench_ext
+        tau = s.inverse(tr.q[:4], tr.qd[:4], tr.qdd[:4], we, outputs="all")[0]
+        s.forward(tr.q[:4], tr.qd[:4], tau, we)
+        s.inverse(tr.q[0], tr.qd[0], tr.qdd[0], we)
+        s.forward(tr.q[0], tr.qd[0], tau[0], we)
+        ws = s.workspace()
+        s.inverse_into(ws, tr.q[1], tr.qd[1], tr.qdd[1], we)
+        s.forward_into(ws, tr.q[1], tr.qd[1], tau[1], we)
+    checked = 0
+    for mod in [m for n, m in list(sys.modules.items()) if n.startswith("pkmdyn")]:
+        for disp in vars(mod).values():
+            if isinstance(disp, CPUDispatcher) and not disp.targetoptions.get("_nrt", True):
+                for sig in disp.nopython_signatures:
+                    checked += 1
+                    assert not _arrays_in(sig.return_type), (disp.py_func.__qualname__, sig)
+    assert checked >= 2, checked  # at least the prepared calls were seen

@@ -11,7 +11,8 @@ version), so any edit gives a fresh cache and a stale one can never be loaded. T
 NaN (which the kernels' status checks report as a singular pose) instead of raising
 ZeroDivisionError, because an exception raised inside a ``prange`` loop is not propagated
 reliably (numba skips the rest of that block and may return a SystemError, so a batch could
-return unwritten rows).
+return unwritten rows). It also compiles a kernel without numba's reference counting unless
+the kernel allocates, runs in parallel or is inlined (see :func:`njit`).
 """
 
 from __future__ import annotations
@@ -32,9 +33,25 @@ __all__ = ["CACHE_DIR", "get_num_threads", "njit", "prange", "view"]
 _ROOT = Path(__file__).resolve().parent
 
 
-def njit(*args, **kwargs):
-    """numba.njit with ``error_model="numpy"`` unless given (see the module docstring)."""
+def njit(*args, nrt: bool | None = None, **kwargs):
+    """numba.njit with ``error_model="numpy"`` unless given (see the module docstring) and
+    without numba's reference counting unless ``nrt`` (default: True for ``parallel=True`` or
+    ``inline="always"``, False otherwise).
+
+    The per-sample kernels never allocate, and the reference counts numba keeps on every array
+    view and argument were 11-17% of a prepared inverse call (an atomic update each, profiled
+    with perf on lomp and delta, 2026-12-25) and half of its dispatch from Python (an 11-array
+    call: 1.1 us with reference counting, 0.58 us without). A kernel that allocates needs
+    ``nrt=True`` (without it numba refuses to compile ``np.zeros``), and one without it must
+    not return an array: its caller, or Python, would release a reference it was never given
+    (an inlined function follows its caller's setting, and is counted when called on its own;
+    tests/test_compiled.py checks the kernels' sources and compiled signatures).
+    """
     kwargs.setdefault("error_model", "numpy")
+    if nrt is None:
+        nrt = bool(kwargs.get("parallel", False)) or kwargs.get("inline") == "always"
+    if not nrt:
+        kwargs["_nrt"] = False
     return numba.njit(*args, **kwargs)
 
 

@@ -289,8 +289,8 @@ def _poses(g, ix, x, balls, R, r, S, sc):
 
 @njit(cache=True)
 def _euler(Rb, e, phi, Einv, sc):
-    """Tait-Bryan angles phi (3,) of Rb = R_e0 R_e1 R_e2 and the inverse of E (w = E phid);
-    returns E (a view of the scratch ``sc``)."""
+    """Tait-Bryan angles phi (3,) of Rb = R_e0 R_e1 R_e2, E (w = E phid) into the scratch
+    ``sc`` at SC_EULER (3, 3) and its inverse into Einv."""
     i, j, k = e[0], e[1], e[2]
     cyc = (i == 0 and j == 1) or (i == 1 and j == 2) or (i == 2 and j == 0)
     eps = 1.0 if cyc else -1.0
@@ -329,7 +329,6 @@ def _euler(Rb, e, phi, Einv, sc):
             a1, a2 = (a + 1) % 3, (a + 2) % 3
             b1, b2 = (b + 1) % 3, (b + 2) % 3
             Einv[b, a] = (E[a1, b1] * E[a2, b2] - E[a1, b2] * E[a2, b1]) / det
-    return E
 
 
 @njit(cache=True)
@@ -592,7 +591,8 @@ def _bias(g, ix, R, r, V, Acc, b, sc):
                 b[nr + i] = Einv[comp, 0] * r0 + Einv[comp, 1] * r1 + Einv[comp, 2] * r2
                 continue
             euler_of = idx
-            E = _euler(R[idx], e, phi, Einv, sc)
+            _euler(R[idx], e, phi, Einv, sc)
+            E = view(sc, SC_EULER, (3, 3))
             pd0 = Einv[0, 0] * w0 + Einv[0, 1] * w1 + Einv[0, 2] * w2
             pd1 = Einv[1, 0] * w0 + Einv[1, 1] * w1 + Einv[1, 2] * w2
             pd2 = Einv[2, 0] * w0 + Einv[2, 1] * w1 + Einv[2, 2] * w2
@@ -870,7 +870,7 @@ def _inv_cond_bound(A, n, piv, col):
     return 1.0 / (math.sqrt(n) * math.sqrt(fro)), sign
 
 
-@njit(cache=True)
+@njit(cache=True, nrt=True)
 def screen(geo, idx, Q, stroke_v, stroke_lo, stroke_hi, angle_v, angle_max, cone_i, cone_f,
            threshold, margin, flags):  # fmt: skip
     """flags (C, K) = True where the state Q[c, k] (nq,) may be past a stroke, joint angle or
