@@ -148,25 +148,6 @@ if HAVE_NUMBA:
                 if info[i, 1] != 0 and info[i, 1] != 2:  # see _FAILED_POSE
                     ks[0] = 0.0
 
-    @njit(cache=True)
-    def _single_composed(
-        dims, joint_i, centre_local, sub, coef, kappa, free_i, free_local, fric_i, fric_local,
-        law, cut_i, cut_local, body, gravity, opts, kind, geo, idx,
-        q, qd, qdd, wext, has_ext, friction, mot, wk, tau_out, W_out, want_W, info,
-    ):  # fmt: skip
-        """Compiled kinematics (mechanism ``kind``) and the reaction solve of one sample,
-        workspace given."""
-        nb = dims[0]
-        Rm, r, v, a, w, wd = _motion_views(mot, nb)
-        st = _kin_motion(kind, geo, idx, q, qd, qdd, Rm, r, v, a, w, wd, mot[nb * 24 :])
-        if st != 0:
-            info[1] = KIN_STATUS + st
-            return
-        _solve_sample(
-            dims, joint_i, centre_local, sub, coef, kappa, free_i, free_local, fric_i,
-            fric_local, law, cut_i, cut_local, body, gravity, opts,
-            Rm, r, v, a, w, wd, wext, has_ext, friction, wk, tau_out, W_out, want_W, info,
-        )  # fmt: skip
 
 else:  # pragma: no cover
     KINEMATICS = {}
@@ -241,8 +222,9 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
 
     @njit(cache=True)
     def _inv_single_packed(fb, ib, kind, q, qd, qdd, wext, flags, work, tau_out, W_out, info):
-        """:func:`_single_composed` on the blobs; flags: 1 external wrench, 2 friction, 4 all
-        wrenches; ``work`` = motion (nb 24) + solver workspace. A non-finite tau sets status 1."""
+        """Compiled kinematics (mechanism ``kind``) and the reaction solve of one sample on
+        the blobs; flags: 1 external wrench, 2 friction, 4 all wrenches; ``work`` = motion
+        (nb 24) + solver workspace. A non-finite tau sets status 1."""
         (
             dims, joint_i, centre_local, sub, coef, kappa, free_i, free_local, fric_i,
             fric_local, law, cut_i, cut_local, body, gravity, opts,
@@ -251,13 +233,17 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
         nb = dims[0]
         ml = nb * 24 + _ks_size(kind, idx)
         mot = work[:ml]
-        wk = work[ml:]
-        _single_composed(
-            dims, joint_i, centre_local, sub, coef, kappa, free_i, free_local, fric_i,
-            fric_local, law, cut_i, cut_local, body, gravity, opts, kind, geo, idx,
-            q, qd, qdd, wext, (flags & 1) != 0, (flags & 2) != 0, mot, wk, tau_out, W_out,
-            (flags & 4) != 0, info,
-        )  # fmt: skip
+        Rm, r, v, a, w, wd = _motion_views(mot, nb)
+        st = _kin_motion(kind, geo, idx, q, qd, qdd, Rm, r, v, a, w, wd, mot[nb * 24 :])
+        if st != 0:
+            info[1] = KIN_STATUS + st
+        else:
+            _solve_sample(
+                dims, joint_i, centre_local, sub, coef, kappa, free_i, free_local, fric_i,
+                fric_local, law, cut_i, cut_local, body, gravity, opts, Rm, r, v, a, w, wd,
+                wext, (flags & 1) != 0, (flags & 2) != 0, work[ml:], tau_out, W_out,
+                (flags & 4) != 0, info,
+            )  # fmt: skip
         if info[1] == 0:
             for i in range(tau_out.shape[0]):
                 if not np.isfinite(tau_out[i]):
