@@ -148,7 +148,6 @@ if HAVE_NUMBA:
                 if info[i, 1] != 0 and info[i, 1] != 2:  # see _FAILED_POSE
                     ks[0] = 0.0
 
-
 else:  # pragma: no cover
     KINEMATICS = {}
 
