@@ -349,22 +349,12 @@ def test_workspace_view_is_the_reshaped_slice_and_refuses_outside_its_buffer():
             past(a, o, n)
 
 
-
 def _arrays_in(t):
     from numba.core import types
 
     if isinstance(t, types.Array):
         return True
     return isinstance(t, types.BaseTuple) and any(_arrays_in(x) for x in t.types)
-
-
-def _counted(decorator):
-    """False for an ``njit(...)`` decorator compiled without reference counting (pkmdyn._jit.njit:
-    the default unless parallel=True, inline="always" or nrt=True)."""
-    import ast
-
-    kw = {k.arg: ast.literal_eval(k.value) for k in getattr(decorator, "keywords", [])}
-    return kw.get("inline") == "always" or bool(kw.get("parallel")) or bool(kw.get("nrt"))
 
 
 def test_kernels_without_reference_counting_return_no_array(lomp):
@@ -376,18 +366,24 @@ def test_kernels_without_reference_counting_return_no_array(lomp):
     points (inverse, forward, one pose, prepared, batch, on a closed-form and a loop-closure
     machine) returns an array."""
     import ast
+    import importlib
     import sys
     from pathlib import Path
 
     from numba.core.registry import CPUDispatcher
 
+    def uncounted(disp):
+        return isinstance(disp, CPUDispatcher) and not disp.targetoptions.get("_nrt", True)
+
+    root = Path(pkmdyn.__file__).parent
     kernels = 0
-    for path in sorted(Path(pkmdyn.__file__).parent.rglob("*.py")):
+    for path in sorted(root.rglob("*.py")):
+        if "njit" not in path.read_text():  # (and __main__, which runs the CLI on import)
+            continue
+        name = ".".join(("pkmdyn", *path.relative_to(root).with_suffix("").parts))
+        mod = importlib.import_module(name.removesuffix(".__init__"))
         for fn in ast.walk(ast.parse(path.read_text())):
-            if not isinstance(fn, ast.FunctionDef):
-                continue
-            jit = [d for d in fn.decorator_list if "njit" in ast.unparse(d)]
-            if not jit or _counted(jit[0]):
+            if not (isinstance(fn, ast.FunctionDef) and uncounted(getattr(mod, fn.name, None))):
                 continue
             kernels += 1
             params = {a.arg for a in fn.args.args}
@@ -412,7 +408,7 @@ def test_kernels_without_reference_counting_return_no_array(lomp):
     checked = 0
     for mod in [m for n, m in list(sys.modules.items()) if n.startswith("pkmdyn")]:
         for disp in vars(mod).values():
-            if isinstance(disp, CPUDispatcher) and not disp.targetoptions.get("_nrt", True):
+            if uncounted(disp):
                 for sig in disp.nopython_signatures:
                     checked += 1
                     assert not _arrays_in(sig.return_type), (disp.py_func.__qualname__, sig)
