@@ -26,6 +26,7 @@ LAYER = {
     "_jit": 0,
     "_toml": 0.5,  # reads TOML files; imports errors only
     "_checks": 0.5,  # the API edge's argument checks; imports errors only
+    "_linalg": 0.5,  # dense LU and condition estimate of the kernels; imports _jit only
     "spatial": 0,
     "table": 0,
     "model": 1,

@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..._jit import njit, view
+from ..._linalg import lu_factor, lu_solve
 
 __all__ = ["IX", "STATUS", "com_jacobian", "motion", "params", "screen", "state_size"]
 
@@ -143,62 +144,6 @@ def _mat3(A, B, out):
     for i in range(3):
         for j in range(3):
             out[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
-
-
-@njit(cache=True)
-def _lu(A, piv, m):
-    """In-place LU with partial pivoting of A[:m, :m]; returns (det sign, smallest |pivot|
-    relative to the largest entry)."""
-    big = 0.0
-    for i in range(m):
-        for j in range(m):
-            big = max(big, abs(A[i, j]))
-    sign = 1.0
-    small = np.inf
-    for k in range(m):
-        p = k
-        best = abs(A[k, k])
-        for i in range(k + 1, m):
-            if abs(A[i, k]) > best:
-                best = abs(A[i, k])
-                p = i
-        piv[k] = p
-        if p != k:
-            sign = -sign
-            for j in range(m):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
-        d = A[k, k]
-        small = min(small, abs(d) / max(big, 1e-300))
-        if d == 0.0:
-            return 0.0, 0.0
-        if d < 0:
-            sign = -sign
-        for i in range(k + 1, m):
-            f = A[i, k] / d
-            A[i, k] = f
-            if f != 0.0:  # the closure Jacobian is block-sparse (one block per loop)
-                for j in range(k + 1, m):
-                    A[i, j] -= f * A[k, j]
-    return sign, small
-
-
-@njit(cache=True)
-def _lu_solve(LU, piv, b, m):
-    """Solve in place with the factors of :func:`_lu`."""
-    for k in range(m):
-        p = int(piv[k])
-        if p != k:
-            b[k], b[p] = b[p], b[k]
-    for i in range(m):
-        s = b[i]
-        for j in range(i):
-            s -= LU[i, j] * b[j]
-        b[i] = s
-    for i in range(m - 1, -1, -1):
-        s = b[i]
-        for j in range(i + 1, m):
-            s -= LU[i, j] * b[j]
-        b[i] = s / LU[i, i]
 
 
 # ------------------------------------------------------------------------------ tree
@@ -713,7 +658,7 @@ def positions(geo, idx, q, ks):
             ):
                 d = (d + math.pi) % (2.0 * math.pi) - math.pi
             dx[nr + i] = d
-        _lu_solve(LU, piv, dx, nv)
+        lu_solve(LU, piv, dx, nv)
         _apply(ix, x, balls, dx, 1.0, B, T, ax)
     tol, max_step = g[ix[G_TOL]], g[ix[G_MAXSTEP]]
     steps = 0
@@ -726,7 +671,7 @@ def positions(geo, idx, q, ks):
             fi = abs(F[i])
             if fi > err or fi != fi:  # a NaN residual sticks (max() would drop it)
                 err = fi
-        sign, small = _lu(LU, piv, nv)
+        sign, small = lu_factor(LU, piv, nv)
         if not (small > 1e-14):
             ks[0] = 0.0
             return 2, it
@@ -737,7 +682,7 @@ def positions(geo, idx, q, ks):
         big = 0.0
         for i in range(nv):
             dx[i] = -F[i]
-        _lu_solve(LU, piv, dx, nv)
+        lu_solve(LU, piv, dx, nv)
         for i in range(nv):
             big = max(big, abs(dx[i]))
         scale = min(1.0, max_step / max(big, 1e-300))
@@ -774,7 +719,7 @@ def motion(geo, idx, q, qd, qdd, Rm, r, v, a, w, wd, ks):
         xd[i] = 0.0
     for i in range(ix[NQ]):
         xd[nr + i] = qd[i]
-    _lu_solve(LU, piv, xd, nv)
+    lu_solve(LU, piv, xd, nv)
     o = SC_NV + 4 * nv
     V = view(sc, o, (nb, 6))
     Acc = view(sc, o + 6 * nb, (nb, 6))
@@ -784,7 +729,7 @@ def motion(geo, idx, q, qd, qdd, Rm, r, v, a, w, wd, ks):
         xdd[i] = -xdd[i]
     for i in range(ix[NQ]):
         xdd[nr + i] = qdd[i] - xdd[nr + i]
-    _lu_solve(LU, piv, xdd, nv)
+    lu_solve(LU, piv, xdd, nv)
     _twists(ix, S, xd, xdd, V, Acc, True, sc)
     for b in range(nb):
         w0, w1, w2 = V[b, 0], V[b, 1], V[b, 2]
@@ -818,7 +763,7 @@ def com_jacobian(geo, idx, q, body, Jcom, ks):
         for i in range(nv):
             xd[i] = 0.0
         xd[nr + col] = 1.0
-        _lu_solve(LU, piv, xd, nv)
+        lu_solve(LU, piv, xd, nv)
         for b in range(nb):
             V0 = V1 = V2 = V3 = V4 = V5 = 0.0
             for k in range(nv):
@@ -855,14 +800,14 @@ def _inv_cond_bound(A, n, piv, col):
         s = 1.0 / max(math.sqrt(s), 1e-300)
         for i in range(n):
             A[i, k] *= s
-    sign, small = _lu(A, piv, n)
+    sign, small = lu_factor(A, piv, n)
     if sign == 0.0 or not (small > 0.0):
         return 0.0, 0.0
     fro = 0.0
     for j in range(n):
         for i in range(n):
             col[i] = 1.0 if i == j else 0.0
-        _lu_solve(A, piv, col, n)
+        lu_solve(A, piv, col, n)
         for i in range(n):
             fro += col[i] * col[i]
     if not (fro < np.inf):

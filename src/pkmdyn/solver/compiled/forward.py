@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from ..._jit import njit, prange, view
+from ..._linalg import invert, lu_factor, lu_solve
 from ...errors import ModelError
 from .kernels import _law_pair, _Rget, _vget
 
@@ -130,113 +131,10 @@ def forward_arrays(
     return cmat, gsel, fopts
 
 
-@njit(cache=True, error_model="numpy")
-def _invert(M, Minv, n, piv):
-    """Minv = M^-1 (n x n) by Gauss-Jordan with row pivoting; the 1-norm condition number
-    (inf when singular). ``piv`` (n,) float scratch."""
-    for i in range(n):
-        for k in range(n):
-            Minv[i, k] = M[i, k]
-    norm_a = 0.0
-    for k in range(n):
-        acc = 0.0
-        for i in range(n):
-            acc += abs(M[i, k])
-        if acc > norm_a:
-            norm_a = acc
-    for col in range(n):
-        best = col
-        bv = abs(Minv[col, col])
-        for i in range(col + 1, n):
-            if abs(Minv[i, col]) > bv:
-                bv = abs(Minv[i, col])
-                best = i
-        piv[col] = best
-        if bv == 0.0 or not math.isfinite(bv):
-            return math.inf
-        if best != col:
-            for i in range(n):
-                t = Minv[col, i]
-                Minv[col, i] = Minv[best, i]
-                Minv[best, i] = t
-        inv_p = 1.0 / Minv[col, col]
-        Minv[col, col] = 1.0
-        for i in range(n):
-            Minv[col, i] *= inv_p
-        for i in range(n):
-            if i != col:
-                fct = Minv[i, col]
-                if fct != 0.0:
-                    Minv[i, col] = 0.0
-                    for k in range(n):
-                        Minv[i, k] -= fct * Minv[col, k]
-    for col in range(n - 1, -1, -1):
-        pc = int(piv[col])
-        if pc != col:
-            for i in range(n):
-                t = Minv[i, col]
-                Minv[i, col] = Minv[i, pc]
-                Minv[i, pc] = t
-    norm_i = 0.0
-    for k in range(n):
-        acc = 0.0
-        for i in range(n):
-            acc += abs(Minv[i, k])
-        if acc > norm_i:
-            norm_i = acc
-    return norm_a * norm_i
-
-
 #: a kept Newton factorisation is refreshed when a step is not this many times smaller than the
 #: one before (the contraction of the chord steps), or after CHORD_MAX chord steps in a row
 CHORD_RATE = 0.1
 CHORD_MAX = 3
-
-
-@njit(cache=True)
-def _lu_factor(M, piv, n):
-    """M <- its LU factors with partial pivoting (row swaps in piv, as floats)."""
-    for col in range(n):
-        best = col
-        bv = abs(M[col, col])
-        for i in range(col + 1, n):
-            if abs(M[i, col]) > bv:
-                bv = abs(M[i, col])
-                best = i
-        piv[col] = best
-        if best != col:
-            for i in range(n):
-                t = M[col, i]
-                M[col, i] = M[best, i]
-                M[best, i] = t
-        pv = M[col, col]
-        for i in range(col + 1, n):
-            fct = M[i, col] / pv
-            M[i, col] = fct
-            if fct != 0.0:
-                for k in range(col + 1, n):
-                    M[i, k] -= fct * M[col, k]
-
-
-@njit(cache=True)
-def _lu_solve(LU, piv, b, n):
-    """b <- M^-1 b with the factors of :func:`_lu_factor`."""
-    for col in range(n):
-        p = int(piv[col])
-        if p != col:
-            t = b[col]
-            b[col] = b[p]
-            b[p] = t
-    for i in range(n):
-        acc = b[i]
-        for k in range(i):
-            acc -= LU[i, k] * b[k]
-        b[i] = acc
-    for i in range(n - 1, -1, -1):
-        acc = b[i]
-        for k in range(i + 1, n):
-            acc -= LU[i, k] * b[k]
-        b[i] = acc / LU[i, i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -545,7 +443,7 @@ def forward_sample(
                 for i in range(6):
                     acc += twist[k, i] * fO[f, i]
                 Am[k, f] = cf * acc
-    cond = _invert(E, Einv, nu, piv)
+    cond = invert(E, Einv, nu, piv)
     if not (cond <= cond_max):
         info[1] = STATUS_SINGULAR
         for i in range(nq):
@@ -607,7 +505,7 @@ def forward_sample(
             chord += 1
             for f in range(nf):
                 rhs[f] = s_new[f] - s[f]
-            _lu_solve(jac, jpiv, rhs, nf)
+            lu_solve(jac, jpiv, rhs, nf)
             for f in range(nf):
                 s[f] += rhs[f]
         elif newton:
@@ -631,9 +529,12 @@ def forward_sample(
                 sl = slope[f]
                 for f2 in range(nf):
                     jac[f, f2] = (1.0 if f == f2 else 0.0) - sl * h[f2]
-            _lu_factor(jac, jpiv, nf)
-            kept[0] = 1.0 if keep else 0.0
-            _lu_solve(jac, jpiv, rhs, nf)
+            if lu_factor(jac, jpiv, nf)[0] != 0.0:
+                kept[0] = 1.0 if keep else 0.0
+                lu_solve(jac, jpiv, rhs, nf)
+            else:  # singular: rhs stays a substitution step, and the next one refreshes
+                kept[0] = 0.0
+                refresh = True
             for f in range(nf):
                 s[f] += rhs[f]
         else:

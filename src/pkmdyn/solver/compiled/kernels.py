@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from ..._jit import njit, prange, view
+from ..._linalg import invert, lu_factor, lu_solve
 
 __all__ = ["batch_motion", "solve_sample"]
 
@@ -421,6 +422,8 @@ def solve_sample(
     o += nf * nf
     rhs = wk[o : o + nf]
     o += nf
+    jpiv = wk[o : o + nf]
+    o += nf
     X = view(wk, o, (nj, 6))
     o += nj * 6
     T = view(wk, o, (na, nf))
@@ -611,70 +614,15 @@ def solve_sample(
                 t0 * C_O[0, m_] + t1 * C_O[1, m_] + t2 * C_O[2, m_]
                 + t3 * C_O[3, m_] + t4 * C_O[4, m_] + t5 * C_O[5, m_]
             )  # fmt: skip
-    # A: the free (non-actuated) rows; Gauss-Jordan inverse with partial pivoting
+    # A: the free (non-actuated) rows; its explicit inverse, applied below to one sparse
+    # column per friction scalar (see pkmdyn._linalg for why not LU and an estimate)
     rr = 0
     for k in range(nfree):
         if free_i[k, 3] < 0:
             for m_ in range(nl):
                 A[rr, m_] = E[k, m_]
-                Ainv[rr, m_] = E[k, m_]
             rr += 1
-    norm_a = 0.0
-    for m_ in range(nl):
-        acc = 0.0
-        for i in range(nl):
-            acc += abs(A[i, m_])
-        if acc > norm_a:
-            norm_a = acc
-    # in place Gauss-Jordan inversion of Ainv with row pivoting (swaps recorded in piv,
-    # undone on the columns at the end)
-    piv = lam_s  # scratch: the pivot row of each column (floats holding indices)
-    singular = False
-    for col in range(nl):
-        best = col
-        bv = abs(Ainv[col, col])
-        for i in range(col + 1, nl):
-            if abs(Ainv[i, col]) > bv:
-                bv = abs(Ainv[i, col])
-                best = i
-        piv[col] = best
-        if bv == 0.0 or not math.isfinite(bv):
-            singular = True
-            break
-        if best != col:
-            for i in range(nl):
-                t = Ainv[col, i]
-                Ainv[col, i] = Ainv[best, i]
-                Ainv[best, i] = t
-        inv_p = 1.0 / Ainv[col, col]
-        Ainv[col, col] = 1.0
-        for i in range(nl):
-            Ainv[col, i] *= inv_p
-        for i in range(nl):
-            if i != col:
-                fct = Ainv[i, col]
-                if fct != 0.0:
-                    Ainv[i, col] = 0.0
-                    for k2 in range(nl):
-                        Ainv[i, k2] -= fct * Ainv[col, k2]
-    if not singular:
-        for col in range(nl - 1, -1, -1):
-            pc = int(piv[col])
-            if pc != col:
-                for i in range(nl):
-                    t = Ainv[i, col]
-                    Ainv[i, col] = Ainv[i, pc]
-                    Ainv[i, pc] = t
-        norm_i = 0.0
-        for m_ in range(nl):
-            acc = 0.0
-            for i in range(nl):
-                acc += abs(Ainv[i, m_])
-            if acc > norm_i:
-                norm_i = acc
-        cond = norm_a * norm_i
-        if not (cond <= cond_max):
-            singular = True
+    singular = not (invert(A, Ainv, nl, lam_s) <= cond_max)  # lam_s: pivot scratch
     if singular:
         info[1] = STATUS_SINGULAR
         for i in range(na):
@@ -748,34 +696,8 @@ def solve_sample(
                     for f2 in range(nf):
                         dl = F[j, 0] * G[j, 0, f2] + F[j, 1] * G[j, 1, f2] + F[j, 2] * G[j, 2, f2]
                         jac[f, f2] = (1.0 if f == f2 else 0.0) - sl * dl
-                # Gaussian elimination with partial pivoting on (jac | rhs)
-                for col in range(nf):
-                    best = col
-                    bv = abs(jac[col, col])
-                    for i in range(col + 1, nf):
-                        if abs(jac[i, col]) > bv:
-                            bv = abs(jac[i, col])
-                            best = i
-                    if best != col:
-                        for i in range(nf):
-                            t = jac[col, i]
-                            jac[col, i] = jac[best, i]
-                            jac[best, i] = t
-                        t = rhs[col]
-                        rhs[col] = rhs[best]
-                        rhs[best] = t
-                    pv = jac[col, col]
-                    for i in range(col + 1, nf):
-                        fct = jac[i, col] / pv
-                        if fct != 0.0:
-                            for k2 in range(col, nf):
-                                jac[i, k2] -= fct * jac[col, k2]
-                            rhs[i] -= fct * rhs[col]
-                for i in range(nf - 1, -1, -1):
-                    acc = rhs[i]
-                    for k2 in range(i + 1, nf):
-                        acc -= jac[i, k2] * rhs[k2]
-                    rhs[i] = acc / jac[i, i]
+                if lu_factor(jac, jpiv, nf)[0] != 0.0:  # singular: rhs stays a substitution step
+                    lu_solve(jac, jpiv, rhs, nf)
                 for f in range(nf):
                     s[f] += rhs[f]
             else:

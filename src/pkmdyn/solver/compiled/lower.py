@@ -151,7 +151,7 @@ def workspace_size(nb: int, nj: int, nl: int, nf: int, nfree: int, na: int) -> i
         + nj  # load
         + nj * 3 * nf  # G (Newton)
         + nf * nf  # Newton jacobian
-        + nf * 2  # Newton rhs, scratch
+        + nf * 2  # Newton rhs, pivots
         + nj * 6  # X (friction part of the wrenches)
         + na * nf  # T (friction scalars -> actuator forces)
         + (nj + 1 + 2 * nj * nl)  # nonzero cut coefficients per joint (CSR)
