@@ -1,5 +1,5 @@
 """pkmdyn._linalg against LAPACK through scipy: the same pivots and factors as ``getrf``, the
-solves of ``getrs`` with A and A^T, and ``gecon``'s 1-norm condition estimate, on random
+solves of ``getrs``, and numpy's inverse and 1-norm condition number, on random
 matrices of the kernels' sizes (1 to 30), graded and nearly singular ones included, and on
 block-sparse ones like the closure and reaction systems (the factor skips zero rows)."""
 
@@ -9,7 +9,7 @@ import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pkmdyn._linalg import inv_norm1_estimate, invert, lu_factor, lu_solve, lu_solve_t, norm1
+from pkmdyn._linalg import invert, lu_factor, lu_solve, norm1
 
 
 def _matrix(seed: int, n: int, kind: str) -> np.ndarray:
@@ -60,58 +60,45 @@ def test_lu_is_lapack_getrf(seed, n, kind):
 
 
 @pytest.mark.parametrize(("seed", "n", "kind"), CASES)
-def test_solves_with_a_and_its_transpose(seed, n, kind):
+def test_solve_is_lapack_getrs(seed, n, kind):
     A = _matrix(seed, n, kind)
     LU, piv, _, _ = _factor(A)
     b = np.random.default_rng(seed + 7).standard_normal(n)
-    lu_ref = sla.lu_factor(A)
-    for trans, solve in ((0, lu_solve), (1, lu_solve_t)):
-        x = np.append(b, 99.0)  # the entry past n is left alone
-        solve(LU, piv, x, n)
-        ref = sla.lu_solve(lu_ref, b, trans=trans)
-        tol = _tol(A)
-        np.testing.assert_allclose(x[:n], ref, rtol=tol, atol=tol * np.abs(ref).max())
-        assert x[n] == 99.0
-
-
-@pytest.mark.parametrize(("seed", "n", "kind"), CASES)
-def test_condition_estimate_is_lapack_gecon(seed, n, kind):
-    """The same estimate as LAPACK's (Hager-Higham, dlacn2 driven by dgecon): a lower bound of
-    the exact ||A^-1||_1, and equal to it on these matrices within a factor 3."""
-    A = _matrix(seed, n, kind)
-    LU, piv, _, _ = _factor(A)
-    est = inv_norm1_estimate(LU, n, np.zeros(n), np.zeros(n))
-    lu_ref, _ = sla.lu_factor(A)
-    anorm = np.abs(A).sum(axis=0).max()
-    assert norm1(A, n) == anorm
-    rcond, info = sla.lapack.dgecon(lu_ref, anorm, norm="1")
-    assert info == 0
-    assert est == pytest.approx(1.0 / (anorm * rcond), rel=max(_tol(A), 1e-12))
-    exact = np.abs(np.linalg.inv(A)).sum(axis=0).max()
-    assert exact / 3.0 <= est <= exact * (1.0 + max(_tol(A), 1e-12))
+    x = np.append(b, 99.0)  # the entry past n is left alone
+    lu_solve(LU, piv, x, n)
+    ref = sla.lu_solve(sla.lu_factor(A), b)
+    tol = _tol(A)
+    np.testing.assert_allclose(x[:n], ref, rtol=tol, atol=tol * np.abs(ref).max())
+    assert x[n] == 99.0
 
 
 @settings(max_examples=60, deadline=None)
-@given(n=st.integers(1, 12), seed=st.integers(0, 2**32 - 1))
-def test_condition_estimate_is_a_lower_bound(n, seed):
-    """Any matrix: the estimate never exceeds the exact norm (it is ||A^-1 x||_1 for unit x)."""
-    A = np.random.default_rng(seed).standard_normal((n, n))
-    LU, _, _, small = _factor(A)
-    est = inv_norm1_estimate(LU, n, np.zeros(n), np.zeros(n))
-    exact = np.abs(np.linalg.inv(A)).sum(axis=0).max()
-    assert 0.0 < est <= exact * (1.0 + 1e-9)
+@given(n=st.integers(1, 12), seed=st.integers(0, 2**32 - 1), scale=st.floats(-8, 8))
+def test_factors_reproduce_the_matrix(n, seed, scale):
+    """Any matrix and scale: L U equals P A to round-off, and |L| <= 1 (partial pivoting)."""
+    A = np.random.default_rng(seed).standard_normal((n, n)) * 10.0**scale
+    LU, piv, _, _ = _factor(A)
+    L = np.tril(LU[:n, :n], -1) + np.eye(n)
+    U = np.triu(LU[:n, :n])
+    PA = A.copy()
+    for k in range(n):
+        PA[[k, int(piv[k])]] = PA[[int(piv[k]), k]]
+    assert np.abs(L).max() <= 1.0
+    atol = 8 * n * np.finfo(float).eps * np.abs(A).max()
+    np.testing.assert_allclose(L @ U, PA, rtol=0, atol=atol)
 
 
 def test_zero_pivot_and_nan():
-    """An exactly singular matrix stops at the zero pivot, (0, 0); a NaN entry gives a NaN
-    estimate (so a kernel's ``not (cond <= limit)`` reports it), never a finite number."""
+    """An exactly singular matrix stops LU at the zero pivot, (0, 0), and gives the inverse an
+    infinite condition; a NaN entry gives a NaN condition (so a kernel's ``not (cond <=
+    limit)`` reports it), never a finite number."""
     A = np.array([[1.0, 2.0, 3.0], [2.0, 4.0, 6.0], [0.0, 0.0, 1.0]])
     assert _factor(A)[2:] == (0.0, 0.0)
+    assert invert(A, np.zeros((3, 3)), 3, np.zeros(3)) == np.inf
     B = np.eye(3)
     B[1, 2] = np.nan
-    LU, _, _, _ = _factor(B)
-    assert np.isnan(inv_norm1_estimate(LU, 3, np.zeros(3), np.zeros(3)))
-    assert inv_norm1_estimate(np.zeros((0, 0)), 0, np.zeros(0), np.zeros(0)) == 0.0
+    assert np.isnan(invert(B, np.zeros((3, 3)), 3, np.zeros(3)))
+    assert norm1(np.zeros((0, 0)), 0) == 0.0
 
 
 @pytest.mark.parametrize(("seed", "n", "kind"), CASES[:16])

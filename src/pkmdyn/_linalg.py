@@ -1,16 +1,20 @@
-"""Dense linear algebra of the compiled kernels: LU with partial pivoting, solves with A and
-A^T, the 1-norm condition estimate, and the explicit inverse.
+"""Dense linear algebra of the compiled kernels: LU with partial pivoting and its solve, and
+the Gauss-Jordan inverse with its exact 1-norm condition number.
 
 Every function works in place on the leading ``n x n`` block of arrays the caller owns and
 allocates nothing, so it runs inside the per-sample kernels. Row interchanges are stored as in
 LAPACK's ``getrf`` (0-based, as floats in the kernels' float workspaces): row ``k`` was swapped
 with row ``piv[k]``, in order, so ``P A = L U`` with ``L`` unit lower triangular. The oracle is
-LAPACK through scipy (``getrf``, ``getrs``, ``gecon``) in tests/test_linalg.py.
+LAPACK through scipy in tests/test_linalg.py.
 
-Which one a kernel uses: a system solved for a few right-hand sides, or for one per step of an
-iteration, is factored (:func:`lu_factor`, n^3/3 multiply-adds) and guarded by
-:func:`inv_norm1_estimate` (a few n^2 solves); one whose inverse is applied to many sparse
-columns keeps :func:`invert` (n^3), whose exact 1-norm then comes with it.
+The Newton matrices (loop closure, friction) are factored; the reduced reaction systems keep
+their explicit inverse, which they apply to one sparse column per friction scalar. An LU with
+LAPACK's condition estimate (Hager-Higham, ``dgecon``; implemented and matched to LAPACK to
+round-off, then dropped) was measured in place of :func:`invert` on 2026-12-25: at n = 3, 6, 9,
+15, 18 the factor plus estimate took 251, 627, 1035, 2269, 3235 ns against 68, 301, 455, 1607,
+2589 ns for the inverse plus its exact norm (one process, 2e5 calls each). The estimate's four
+to eleven triangular solves are chains of dependent multiply-adds, while Gauss-Jordan's row
+updates are independent and vectorise; the factor alone saves less than a third.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import math
 
 from ._jit import njit
 
-__all__ = ["inv_norm1_estimate", "invert", "lu_factor", "lu_solve", "lu_solve_t", "norm1"]
+__all__ = ["invert", "lu_factor", "lu_solve", "norm1"]
 
 
 @njit(cache=True)
@@ -83,22 +87,6 @@ def lu_solve(LU, piv, b, n):
         p = int(piv[k])
         if p != k:
             b[k], b[p] = b[p], b[k]
-    _tri(LU, b, n)
-
-
-@njit(cache=True)
-def lu_solve_t(LU, piv, b, n):
-    """b <- A^-T b with the factors of :func:`lu_factor` (A^T = U^T L^T P)."""
-    _tri_t(LU, b, n)
-    for k in range(n - 1, -1, -1):
-        p = int(piv[k])
-        if p != k:
-            b[k], b[p] = b[p], b[k]
-
-
-@njit(cache=True)
-def _tri(LU, b, n):
-    """b <- (L U)^-1 b (no interchanges)."""
     for i in range(n):
         s = b[i]
         for j in range(i):
@@ -109,95 +97,6 @@ def _tri(LU, b, n):
         for j in range(i + 1, n):
             s -= LU[i, j] * b[j]
         b[i] = s / LU[i, i]
-
-
-@njit(cache=True)
-def _tri_t(LU, b, n):
-    """b <- (L U)^-T b = L^-T U^-T b (no interchanges)."""
-    for i in range(n):
-        s = b[i]
-        for j in range(i):
-            s -= LU[j, i] * b[j]
-        b[i] = s / LU[i, i]
-    for i in range(n - 1, -1, -1):
-        s = b[i]
-        for j in range(i + 1, n):
-            s -= LU[j, i] * b[j]
-        b[i] = s
-
-
-@njit(cache=True)
-def _asum(x, n):
-    acc = 0.0
-    for i in range(n):
-        acc += abs(x[i])
-    return acc
-
-
-@njit(cache=True)
-def _argmax_abs(x, n):
-    j = 0
-    for i in range(1, n):
-        if abs(x[i]) > abs(x[j]):
-            j = i
-    return j
-
-
-@njit(cache=True)
-def inv_norm1_estimate(LU, n, x, sgn):
-    """An estimate of ||A^-1||_1 from the factors of :func:`lu_factor`: Hager's method with
-    Higham's refinements, step for step LAPACK's ``dlacn2`` as ``dgecon`` drives it (at most
-    five iterations, then the alternating test vector). A lower bound, in practice within a
-    factor of 3 and mostly exact; the 1-norm condition number is ``norm1(A) * estimate``.
-
-    ``x`` and ``sgn`` (n,) are scratch. Costs 2 to 11 triangular solve pairs (n^2 each);
-    NaN if the factors hold a NaN; 0 for n = 0."""
-    if n == 0:
-        return 0.0
-    for i in range(n):
-        x[i] = 1.0 / n
-    _tri(LU, x, n)
-    if n == 1:
-        return abs(x[0])
-    est = _asum(x, n)
-    for i in range(n):
-        sgn[i] = 1.0 if x[i] >= 0.0 else -1.0
-        x[i] = sgn[i]
-    _tri_t(LU, x, n)
-    j = _argmax_abs(x, n)
-    it = 2
-    while True:
-        for i in range(n):
-            x[i] = 0.0
-        x[j] = 1.0
-        _tri(LU, x, n)
-        old = est
-        est = _asum(x, n)
-        same = True
-        for i in range(n):
-            if (1.0 if x[i] >= 0.0 else -1.0) != sgn[i]:
-                same = False
-                break
-        if same or est <= old:  # a repeated sign vector, or no growth: converged
-            break
-        for i in range(n):
-            sgn[i] = 1.0 if x[i] >= 0.0 else -1.0
-            x[i] = sgn[i]
-        _tri_t(LU, x, n)
-        last = j
-        j = _argmax_abs(x, n)
-        if not (x[last] != abs(x[j]) and it < 5):
-            break
-        it += 1
-    alt = 1.0
-    for i in range(n):
-        x[i] = alt * (1.0 + i / (n - 1))
-        alt = -alt
-    _tri(LU, x, n)
-    temp = 2.0 * _asum(x, n) / (3.0 * n)
-    if temp > est or temp != temp:
-        est = temp
-    return est
 
 
 @njit(cache=True)
