@@ -40,6 +40,24 @@ def norm1(A, n):
 
 
 @njit(cache=True)
+def _pivot(A, k, n):
+    """The row at or below k with the largest |A[i, k]| (the first of equals), and that value."""
+    p = k
+    best = abs(A[k, k])
+    for i in range(k + 1, n):
+        if abs(A[i, k]) > best:
+            best = abs(A[i, k])
+            p = i
+    return p, best
+
+
+@njit(cache=True)
+def _swap_rows(A, k, p, n):
+    for j in range(n):
+        A[k, j], A[p, j] = A[p, j], A[k, j]
+
+
+@njit(cache=True)
 def lu_factor(A, piv, n):
     """A[:n, :n] <- its LU factors with partial pivoting (``P A = L U``, the unit diagonal of
     ``L`` not stored), row interchanges in ``piv`` (n,) as floats.
@@ -54,17 +72,11 @@ def lu_factor(A, piv, n):
     sign = 1.0
     small = math.inf
     for k in range(n):
-        p = k
-        best = abs(A[k, k])
-        for i in range(k + 1, n):
-            if abs(A[i, k]) > best:
-                best = abs(A[i, k])
-                p = i
+        p, _ = _pivot(A, k, n)
         piv[k] = p
         if p != k:
             sign = -sign
-            for j in range(n):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
+            _swap_rows(A, k, p, n)
         d = A[k, k]
         small = min(small, abs(d) / max(big, 1e-300))
         if d == 0.0:
@@ -108,20 +120,12 @@ def invert(M, Minv, n, piv):
             Minv[i, k] = M[i, k]
     norm_a = norm1(M, n)
     for col in range(n):
-        best = col
-        bv = abs(Minv[col, col])
-        for i in range(col + 1, n):
-            if abs(Minv[i, col]) > bv:
-                bv = abs(Minv[i, col])
-                best = i
+        best, bv = _pivot(Minv, col, n)
         piv[col] = best
         if bv == 0.0 or not math.isfinite(bv):
             return math.inf
         if best != col:
-            for i in range(n):
-                t = Minv[col, i]
-                Minv[col, i] = Minv[best, i]
-                Minv[best, i] = t
+            _swap_rows(Minv, col, best, n)
         inv_p = 1.0 / Minv[col, col]
         Minv[col, col] = 1.0
         for i in range(n):
