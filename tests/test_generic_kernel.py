@@ -153,3 +153,38 @@ def test_screen_flags_every_state_the_exact_check_refuses(case):
     if mech._limits["stroke_v"].size or mech._limits["angle_v"].size or mech._limits["cones"]:
         assert mech.screen_limits(seqs[:1], margin=1e3).all()
     assert mech.screen_limits(seqs[:1], threshold=1.0).all()
+
+
+def test_column_order_factors_the_oracle_matrix_with_less_fill(case):
+    """The kernel's Newton matrix has its columns reordered (kernel._column_order): a
+    permutation whose parity is folded into the reference sign, and its LU factors in ``ks``
+    after a call are those of the numpy oracle's Newton matrix with the columns so reordered
+    (P_rows A_tree P_cols = L U to 1e-12), with no more nonzeros than the tree order gives, and
+    none at all beyond the matrix's own on the Delta (its legs meet only at the platform)."""
+    import scipy.linalg as sla
+
+    from pkmdyn.mechanisms.generic import closure as C
+
+    model, mech, q, qd, qdd = case
+    geo, idx = K.params(mech)
+    nv = int(idx[K.NV])
+    cp = idx[idx[K.O_COLPOS] : idx[K.O_COLPOS] + nv]
+    assert sorted(cp) == list(range(nv))
+    P = np.zeros((nv, nv))
+    P[np.arange(nv), cp] = 1.0  # tree coordinate k -> column cp[k]
+    assert idx[K.SIGN] == int(mech._sign) * round(np.linalg.det(P))
+    ks = np.zeros(K.state_size(idx))
+    assert K.motion(geo, idx, q[0], qd[0], qdd[0], *_buffers(model.topology.nb), ks) == 0
+    x, balls, LU, piv, *_ = K._views(idx, ks)
+    st = C.poses(mech.kt, x[None].copy(), balls[None].copy())
+    _, A = C.system(mech.kt, mech.rows, st, q[:1])
+    A = A[0] @ P
+    PA = A.copy()
+    for k in range(nv):
+        PA[[k, int(piv[k])]] = PA[[int(piv[k]), k]]
+    L, U = np.tril(LU, -1) + np.eye(nv), np.triu(LU)
+    np.testing.assert_allclose(L @ U, PA, rtol=0, atol=1e-12 * np.abs(A).max())
+    nnz = np.count_nonzero(LU)  # the factor skips zero multipliers: exact zeros stay
+    assert nnz <= np.count_nonzero(sla.lu_factor(A @ P.T)[0])
+    if model.name == "delta":
+        assert nnz <= np.count_nonzero(A)
