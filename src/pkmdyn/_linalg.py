@@ -39,7 +39,7 @@ def norm1(A, n):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pivot(A, k, n):
     """The row at or below k with the largest |A[i, k]| (the first of equals), and that value."""
     p = k
@@ -51,7 +51,7 @@ def _pivot(A, k, n):
     return p, best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _swap_rows(A, k, p, n):
     for j in range(n):
         A[k, j], A[p, j] = A[p, j], A[k, j]
