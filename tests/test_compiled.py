@@ -413,3 +413,30 @@ def test_kernels_without_reference_counting_return_no_array(lomp):
                     checked += 1
                     assert not _arrays_in(sig.return_type), (disp.py_func.__qualname__, sig)
     assert checked >= 2, checked  # at least the prepared calls were seen
+
+
+@pytest.mark.parametrize(("nf", "nJ", "seed"), [(15, 11, 0), (24, 18, 1), (9, 9, 2), (6, 1, 3)])
+def test_forward_newton_step_is_the_dense_solve(nf, nJ, seed):
+    """The compiled forward's Newton step through the friction joints' K = I - V diag(slope) P
+    (Woodbury) equals the dense solve with Newton's matrix I - diag(slope) P V (nf x nf) to
+    round-off; scalars of a joint need not be adjacent."""
+    from pkmdyn._linalg import lu_factor
+    from pkmdyn.solver.compiled.forward import _newton_step
+
+    rng = np.random.default_rng(seed)
+    slot = np.r_[np.arange(nJ), rng.integers(0, nJ, nf - nJ)]
+    rng.shuffle(slot)
+    V = np.zeros((nf, nf))
+    V[:nJ] = 0.3 * rng.standard_normal((nJ, nf))
+    slope = rng.uniform(0.0, 0.4, nf)
+    P = np.zeros((nf, nJ))
+    P[np.arange(nf), slot] = 1.0
+    r = rng.standard_normal(nf)
+    want = np.linalg.solve(np.eye(nf) - np.diag(slope) @ P @ V[:nJ], r)
+    K = np.zeros((nf, nf))
+    K[:nJ, :nJ] = np.eye(nJ) - V[:nJ] @ np.diag(slope) @ P
+    piv = np.zeros(nf)
+    assert lu_factor(K, piv, nJ)[0] != 0.0
+    got = r.copy()
+    _newton_step(V, K, piv, slope, slot.astype(float), got, np.zeros(nf), nJ, nf)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-13 * np.abs(want).max())

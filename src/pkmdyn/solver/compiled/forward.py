@@ -74,6 +74,8 @@ def forward_workspace_size(dims) -> int:
         + na * 2  # mon, mon_new
         + nu  # pivots
         + 1  # 1.0 while jac holds a factorisation kept for the next call (fopts[6])
+        + nf * nf  # V: the load gradients, one row per friction joint
+        + nf * 4 + nj  # slot, friction joints, slopes of the factorisation, t; joint -> slot
         + 16
     )
 
@@ -225,6 +227,18 @@ def forward_sample(
     o += nu
     kept = wk[o : o + 1]
     o += 1
+    V = view(wk, o, (nf, nf))
+    o += nf * nf
+    slot = wk[o : o + nf]  # each friction scalar's joint among the friction joints
+    o += nf
+    jlist = wk[o : o + nf]
+    o += nf
+    uslope = wk[o : o + nf]
+    o += nf
+    t = wk[o : o + nf]
+    o += nf
+    jmap = wk[o : o + nj]
+    o += nj
     info[0] = 1
     info[1] = STATUS_OK
 
@@ -496,6 +510,17 @@ def forward_sample(
     # with ``keep`` the factorisation of the last call starts the next (a plant's next step)
     keep = fopts[6] != 0.0
     refresh = not (keep and kept[0] == 1.0)
+    nJ = 0
+    if newton:
+        for j in range(nj):
+            jmap[j] = -1.0
+        for f in range(nf):
+            j = fric_i[f, 0]
+            if jmap[j] < 0.0:
+                jmap[j] = nJ
+                jlist[nJ] = j
+                nJ += 1
+            slot[f] = jmap[j]
     prev_change = math.inf
     chord = 0
     while it <= max_iter:
@@ -505,7 +530,7 @@ def forward_sample(
             chord += 1
             for f in range(nf):
                 rhs[f] = s_new[f] - s[f]
-            lu_solve(jac, jpiv, rhs, nf)
+            _newton_step(V, jac, jpiv, uslope, slot, rhs, t, nJ, nf)
             for f in range(nf):
                 s[f] += rhs[f]
         elif newton:
@@ -520,18 +545,21 @@ def forward_sample(
                 F[j, 0] /= nrm
                 F[j, 1] /= nrm
                 F[j, 2] /= nrm
-            last = -1
+            # Newton's matrix I - diag(slope) P V (V: row J the gradient h = (F_j / |F_j|) .
+            # dF_j/ds of friction joint J; P: each scalar's joint) through the smaller
+            # K = I - V diag(slope) P, one row per friction joint (Woodbury)
+            for J in range(nJ):
+                _load_gradient(dims, int(jlist[J]), coef, C_O, WX, gsel, fO, Xs, F, hq, h)
+                for J2 in range(nJ):
+                    jac[J, J2] = 1.0 if J == J2 else 0.0
+                for f in range(nf):
+                    V[J, f] = h[f]
+                    jac[J, int(slot[f])] -= slope[f] * h[f]
             for f in range(nf):
-                j = fric_i[f, 0]
-                if j != last:  # h = (F_j / |F_j|) . dF_j/ds, once per joint
-                    _load_gradient(dims, j, coef, C_O, WX, gsel, fO, Xs, F, hq, h)
-                    last = j
-                sl = slope[f]
-                for f2 in range(nf):
-                    jac[f, f2] = (1.0 if f == f2 else 0.0) - sl * h[f2]
-            if lu_factor(jac, jpiv, nf)[0] != 0.0:
+                uslope[f] = slope[f]
+            if lu_factor(jac, jpiv, nJ)[0] != 0.0:
                 kept[0] = 1.0 if keep else 0.0
-                lu_solve(jac, jpiv, rhs, nf)
+                _newton_step(V, jac, jpiv, uslope, slot, rhs, t, nJ, nf)
             else:  # singular: rhs stays a substitution step, and the next one refreshes
                 kept[0] = 0.0
                 refresh = True
@@ -566,6 +594,21 @@ def forward_sample(
         info[1] = STATUS_NOT_CONVERGED
     for i in range(nq):
         qdd_out[i] = mon[i]
+
+
+@njit(cache=True)
+def _newton_step(V, K, piv, uslope, slot, r, t, nJ, nf):
+    """r <- (I - diag(uslope) P V)^-1 r = r + diag(uslope) P K^-1 V r, with K = I - V
+    diag(uslope) P factored by :func:`~pkmdyn._linalg.lu_factor` (P: scalar f's friction
+    joint ``slot[f]``); ``t`` (nJ,) scratch."""
+    for J in range(nJ):
+        acc = 0.0
+        for f in range(nf):
+            acc += V[J, f] * r[f]
+        t[J] = acc
+    lu_solve(K, piv, t, nJ)
+    for f in range(nf):
+        r[f] += uslope[f] * t[int(slot[f])]
 
 
 @njit(cache=True, inline="always")
