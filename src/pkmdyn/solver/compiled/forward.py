@@ -229,14 +229,11 @@ def forward_sample(
     o += 1
     V = view(wk, o, (nf, nf))
     o += nf * nf
-    slot = wk[o : o + nf]  # each friction scalar's joint among the friction joints
-    o += nf
-    jlist = wk[o : o + nf]
-    o += nf
-    uslope = wk[o : o + nf]
-    o += nf
-    t = wk[o : o + nf]
-    o += nf
+    # each scalar's slot among the friction joints, those joints, the slopes of the kept
+    # factorisation, scratch; then each joint's slot
+    per_f = view(wk, o, (4, nf))
+    slot, jlist, uslope, t = per_f[0], per_f[1], per_f[2], per_f[3]
+    o += 4 * nf
     jmap = wk[o : o + nj]
     o += nj
     info[0] = 1
