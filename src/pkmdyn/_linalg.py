@@ -14,7 +14,8 @@ round-off, then dropped) was measured in place of :func:`invert` on 2026-12-25: 
 15, 18 the factor plus estimate took 251, 627, 1035, 2269, 3235 ns against 68, 301, 455, 1607,
 2589 ns for the inverse plus its exact norm (one process, 2e5 calls each). The estimate's four
 to eleven triangular solves are chains of dependent multiply-adds, while Gauss-Jordan's row
-updates are independent and vectorise; the factor alone saves less than a third.
+updates are independent and vectorise. The factor alone (36, 136, 301, 948, 1438 ns) takes about
+half the inverse's time, but it gives neither the condition nor the inverse's columns.
 """
 
 from __future__ import annotations
