@@ -114,15 +114,7 @@ def _column_order(kt):
     order = np.argsort(pattern.sum(axis=0), kind="stable")
     col_pos = np.empty(nv, np.int64)
     col_pos[order] = np.arange(nv)
-    seen, parity = np.zeros(nv, bool), 1
-    for k in range(nv):  # each cycle of length L is L - 1 transpositions
-        if not seen[k]:
-            j, length = k, 0
-            while not seen[j]:
-                seen[j] = True
-                j = col_pos[j]
-                length += 1
-            parity *= -1 if length % 2 == 0 else 1
+    parity = int(round(np.linalg.det(np.eye(nv)[col_pos])))  # +-1: a permutation
     return col_pos, parity
 
 
