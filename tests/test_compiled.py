@@ -183,6 +183,23 @@ def test_packed_model_round_trip(lomp):
         np.testing.assert_array_equal(got, want)
 
 
+@pytest.mark.parametrize("name", [*preset_names(), "toy"])
+def test_lowered_joint_lists_are_the_nonzero_cut_coefficients(name):
+    """joint_i[j, 3:] lists exactly the m with coef[j, m] != 0, in increasing order, -1 after:
+    the kernels sum the cut multipliers' wrenches over these lists only."""
+    from pkmdyn.solver.compiled import lower
+    from toy.slider import MODEL_FILE
+
+    low = lower(pkmdyn.load_model(MODEL_FILE if name == "toy" else name))
+    nl = low.coef.shape[1]
+    assert low.joint_i.shape == (low.nj, 4 + nl)
+    for j in range(low.nj):
+        want = np.flatnonzero(low.coef[j])
+        n = low.joint_i[j, 3]
+        np.testing.assert_array_equal(low.joint_i[j, 4 : 4 + n], want)
+        assert (low.joint_i[j, 4 + n :] == -1).all()
+
+
 def test_ups_up_com_jacobian_matches_unit_velocity_motion(lomp):
     """The velocity-only COM Jacobian equals the full kinematics at the unit velocities e_i
     (1e-13 relative), and a central finite difference of the COM positions (1e-6 relative,

@@ -43,33 +43,18 @@ def _vget(x, b, nb, i):
 
 
 @njit(cache=True)
-def _coef_csr(coef, nj, nl, csr):
-    """The nonzero cut coefficients of each joint into ``csr`` (float, nj + 1 + 2 nj nl): row
-    offsets csr[j]..csr[j + 1], then (m, coef[j, m]) pairs in increasing m."""
-    p = nj + 1
-    for j in range(nj):
-        csr[j] = p
-        for m in range(nl):
-            cjm = coef[j, m]
-            if cjm != 0.0:
-                csr[p] = m
-                csr[p + 1] = cjm
-                p += 2
-    csr[nj] = p
-
-
-@njit(cache=True)
-def _add_cut(nj, csr, C_O, lam, W, out):
+def _add_cut(nj, joint_i, coef, C_O, lam, W, out):
     """out (nj, 6) = W + the cut multipliers' wrenches at O, sum over m of coef[j, m] C_O[:, m]
-    lam[m] (from ``csr``). The six components are independent sums: one pass over each joint's
-    nonzero coefficients keeps the loop's trip count to one per joint and the additions out of
-    one long dependency chain (a loop per component, latency- and branch-bound, was 0.9 us of
-    a 3.4 us frictionless lomp pose; this is 0.5 us faster)."""
+    lam[m] over the joint's nonzero m (``joint_i[j, 3:]``, see :class:`.lower.Lowered`). The six
+    components are independent sums: one pass over each joint's nonzero coefficients keeps the
+    loop's trip count to one per joint and the additions out of one long dependency chain (a
+    loop per component, latency- and branch-bound, was 0.9 us of a 3.4 us frictionless lomp
+    pose; this is 0.5 us faster)."""
     for j in range(nj):
         x0, x1, x2, x3, x4, x5 = W[j, 0], W[j, 1], W[j, 2], W[j, 3], W[j, 4], W[j, 5]
-        for p in range(int(csr[j]), int(csr[j + 1]), 2):
-            m = int(csr[p])
-            lm = csr[p + 1] * lam[m]
+        for p in range(4, 4 + joint_i[j, 3]):
+            m = joint_i[j, p]
+            lm = coef[j, m] * lam[m]
             x0 += C_O[0, m] * lm
             x1 += C_O[1, m] * lm
             x2 += C_O[2, m] * lm
@@ -124,7 +109,7 @@ def _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g):
 def _friction_part(
     dims, joint_i, coef, kappa, free_i, fric_i, cut_i,
     centre, s_dir, twist, C_O, E, Ainv, s,
-    fj, g, e, lam_s, tau_s, X, csr,
+    fj, g, e, lam_s, tau_s, X,
 ):  # fmt: skip
     """Linear part of the wrenches at O, X (nj, 6), and tau_s (na,) for friction scalars s."""
     nj, nl, nfree = dims[1], dims[2], dims[4]
@@ -151,19 +136,19 @@ def _friction_part(
             for m in range(nl):
                 acc += E[k, m] * lam_s[m]
             tau_s[a] = acc
-    _add_cut(nj, csr, C_O, lam_s, g, X)
+    _add_cut(nj, joint_i, coef, C_O, lam_s, g, X)
 
 
 @njit(cache=True)
 def _friction_map(
     dims, joint_i, coef, kappa, free_i, fric_i, centre, s_dir, twist, C_O, E, Ainv,
-    T, G, e, lam, csr,
+    T, G, e, lam,
 ):  # fmt: skip
     """The explicit affine map of the friction scalars: actuator forces tau_s = T s (T (na, nf))
     and joint forces X = G s (G (nj, 3, nf)) [N per unit scalar], one column per scalar from its
     unit wrench (only its joint and, for a cut joint, the tree joints above it are touched).
 
-    Sparse: the nonzero cut coefficients of each joint come from ``csr`` (:func:`_coef_csr`),
+    Sparse: the nonzero cut coefficients of each joint come from ``joint_i[j, 3:]``,
     and each scalar's multipliers are accumulated from its few nonzero free-direction terms
     only; the same operations in the same order as the dense loops, so the same floats."""
     nj, nl, nf, nfree = dims[1], dims[2], dims[3], dims[4]
@@ -218,9 +203,9 @@ def _friction_map(
                 x0, x1, x2 = -kc * u0, -kc * u1, -kc * u2
             else:
                 x0, x1, x2 = 0.0, 0.0, 0.0
-            for q in range(int(csr[j]), int(csr[j + 1]), 2):
-                m = int(csr[q])
-                lm = csr[q + 1] * lam[m]
+            for q in range(4, 4 + joint_i[j, 3]):
+                m = joint_i[j, q]
+                lm = coef[j, m] * lam[m]
                 x0 += C_O[0, m] * lm
                 x1 += C_O[1, m] * lm
                 x2 += C_O[2, m] * lm
@@ -428,13 +413,10 @@ def solve_sample(
     o += nj * 6
     T = view(wk, o, (na, nf))
     o += na * nf
-    csr = wk[o : o + nj + 1 + 2 * nj * nl]
-    o += nj + 1 + 2 * nj * nl
     Lam = view(wk, o, (nl, nf))
     o += nl * nf
     dterm = view(wk, o, (nf * (nj + 1), 3))
     o += nf * (nj + 1) * 3
-    _coef_csr(coef, nj, nl, csr)
     info[0] = 1
     info[1] = STATUS_OK
     info[2] = 1
@@ -608,9 +590,9 @@ def solve_sample(
             E[k, m_] = 0.0
         t0, t1, t2 = twist[k, 0], twist[k, 1], twist[k, 2]
         t3, t4, t5 = twist[k, 3], twist[k, 4], twist[k, 5]
-        for p_ in range(int(csr[j]), int(csr[j + 1]), 2):
-            m_ = int(csr[p_])
-            E[k, m_] = csr[p_ + 1] * (
+        for p_ in range(4, 4 + joint_i[j, 3]):
+            m_ = joint_i[j, p_]
+            E[k, m_] = coef[j, m_] * (
                 t0 * C_O[0, m_] + t1 * C_O[1, m_] + t2 * C_O[2, m_]
                 + t3 * C_O[3, m_] + t4 * C_O[4, m_] + t5 * C_O[5, m_]
             )  # fmt: skip
@@ -644,7 +626,7 @@ def solve_sample(
             for m_ in range(nl):
                 acc += E[k, m_] * lam0[m_]
             tau0[ai] = acc
-    _add_cut(nj, csr, C_O, lam0, Wc, W0)
+    _add_cut(nj, joint_i, coef, C_O, lam0, Wc, W0)
     # W0 to the joint centres
     for j in range(nj):
         c0, c1, c2 = centre[j, 0], centre[j, 1], centre[j, 2]
@@ -668,7 +650,7 @@ def solve_sample(
         if newton:
             _friction_map(
                 dims, joint_i, coef, kappa, free_i, fric_i, centre, s_dir, twist, C_O, E, Ainv,
-                T, G, e, lam_s, csr,
+                T, G, e, lam_s,
             )  # fmt: skip
         else:
             nd = _friction_lam(
@@ -746,9 +728,9 @@ def solve_sample(
                         x1 += G[j, 1, f] * sf
                         x2 += G[j, 2, f] * sf
                 else:
-                    for p_ in range(int(csr[j]), int(csr[j + 1]), 2):
-                        m_ = int(csr[p_])
-                        lm = csr[p_ + 1] * lam_s[m_]
+                    for p_ in range(4, 4 + joint_i[j, 3]):
+                        m_ = joint_i[j, p_]
+                        lm = coef[j, m_] * lam_s[m_]
                         x0 += C_O[0, m_] * lm
                         x1 += C_O[1, m_] * lm
                         x2 += C_O[2, m_] * lm
@@ -781,11 +763,11 @@ def solve_sample(
         if want_W and newton:
             _friction_part(
                 dims, joint_i, coef, kappa, free_i, fric_i, cut_i, centre, s_dir, twist,
-                C_O, E, Ainv, s, fj, g, e, lam_s, tau_s, X, csr,
+                C_O, E, Ainv, s, fj, g, e, lam_s, tau_s, X,
             )  # fmt: skip
         elif want_W:  # lam_s = Lam s of the last step
             _friction_direct(dims, joint_i, kappa, fric_i, centre, s_dir, s, fj, g)
-            _add_cut(nj, csr, C_O, lam_s, g, X)
+            _add_cut(nj, joint_i, coef, C_O, lam_s, g, X)
         # the forces of the last iterate (the same whichever outputs are asked for)
         for i in range(na):
             tau_out[i] = mon[i]
@@ -842,8 +824,8 @@ def unpack(fb, ib):
     dims = ib[:8]
     nb, nj, nl, nf, nfree = ib[0], ib[1], ib[2], ib[3], ib[4]
     o = 16
-    joint_i = view(ib, o, (nj, 3))
-    o += nj * 3
+    joint_i = view(ib, o, (nj, 4 + nl))
+    o += nj * (4 + nl)
     free_i = view(ib, o, (nfree, 4))
     o += nfree * 4
     fric_i = view(ib, o, (nf, 4))

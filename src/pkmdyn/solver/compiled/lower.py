@@ -34,8 +34,10 @@ class Lowered:
     dims : ndarray (8,) int
         nb, nj, nl (cut unknowns), nf (friction scalars), nfree, na, load body (-1: none),
         float workspace size.
-    joint_i : ndarray (nj, 3) int
-        parent (ground = nb), child, is_tree (0/1).
+    joint_i : ndarray (nj, 4 + nl) int
+        parent (ground = nb), child, is_tree (0/1), the number n of cut multipliers with a
+        nonzero ``coef`` on the joint, then those multipliers' indices in increasing order (n
+        of them; the rest -1).
     centre_local : ndarray (nj, 3)
         Joint centre in the parent frame [m].
     sub : ndarray (nj, nb)
@@ -154,7 +156,6 @@ def workspace_size(nb: int, nj: int, nl: int, nf: int, nfree: int, na: int) -> i
         + nf * 2  # Newton rhs, pivots
         + nj * 6  # X (friction part of the wrenches)
         + na * nf  # T (friction scalars -> actuator forces)
-        + (nj + 1 + 2 * nj * nl)  # nonzero cut coefficients per joint (CSR)
         + nl * nf  # Lam (friction scalars -> multipliers)
         + nf * (nj + 1) * 3  # direct joint-force terms of the friction scalars
         + 16
@@ -262,12 +263,18 @@ def lower(model, options: SolverOptions | None = None, laws=None) -> Lowered:
     def c(a, dtype=float):
         return np.ascontiguousarray(np.asarray(a, dtype=dtype))
 
+    coef = (np.eye(nj)[:, tr.c_joint] - tr.kappa[:, tr.c_joint]).reshape(nj, nl)
+    nz = np.full((nj, 1 + nl), -1, np.int64)
+    for j in range(nj):
+        ms = np.flatnonzero(coef[j])
+        nz[j, 0] = ms.size
+        nz[j, 1 : 1 + ms.size] = ms
     return Lowered(
         dims=dims,
-        joint_i=c(np.column_stack([tr.parent, tr.child, tr.is_tree.astype(int)]), np.int64),
+        joint_i=c(np.column_stack([tr.parent, tr.child, tr.is_tree.astype(int), nz]), np.int64),
         centre_local=c(tr.centre_local),
         sub=c(tr.sub),
-        coef=c((np.eye(nj)[:, tr.c_joint] - tr.kappa[:, tr.c_joint]).reshape(nj, nl)),
+        coef=c(coef),
         kappa=c(tr.kappa),
         free_i=c(
             np.column_stack([tr.f_joint, tr.f_owner, tr.f_rot.astype(int), tr.f_act]).reshape(
