@@ -16,7 +16,10 @@ round, so that a burst of load on the machine hits both sides of it):
 * ``prepared_inverse_us``, ``prepared_forward_us``: the same through the prepared calls
   (``ws = s.workspace()`` once, then ``s.inverse_into(ws, ...)``, ``s.forward_into(ws, ...)``:
   no validation, no allocation), and their ratios ``ratio_prepared_inverse``,
-  ``ratio_prepared_forward`` to mj_inverse, mj_forward.
+  ``ratio_prepared_forward`` to mj_inverse, mj_forward; ``prepared_forward_warm_us`` and
+  ``ratio_prepared_forward_warm``: ``forward_into`` on a ``workspace(warm_start=True)``, which
+  starts each call's friction iteration from the last call's solution (as ``mj_forward`` starts
+  from ``qacc_warmstart``; equal to the cold call to the friction tolerance).
 * ``batch_samples_per_s`` (friction converged, tau only, the default path repeated to about
   2 x 10^4 samples, on every thread) and ``batch_per_mj_inverse`` = samples per mj_inverse call
   time, in 7 rounds that each time mj_inverse (one thread) and then the batch: the best round's
@@ -172,6 +175,7 @@ def main(quick: bool = False) -> None:
     head = (
         f"{'preset':8} {'mj_inverse':>10} {'inverse':>9} {'ratio':>6} {'mj_forward':>10} "
         f"{'forward':>9} {'ratio':>6} {'prep inv':>8} {'ratio':>6} {'prep fwd':>8} {'ratio':>6} "
+        f"{'warm fwd':>8} {'ratio':>6} "
         f"{'batch/s':>9} {'per mj_inv':>10} {'loop/step':>9} {'mj_step':>7} {'ratio':>6} "
         f"{'newton':>7}"
     )
@@ -198,6 +202,7 @@ def main(quick: bool = False) -> None:
         Tau = s.inverse(Q, Qd, Qdd, we)
         s.forward(Q[0], Qd[0], Tau[0], we)
         ws = s.workspace(outputs="all")
+        wsw = s.workspace(outputs="tau", warm_start=True)
         ts = range(len(Q))
         t = per_call_rounds(
             [
@@ -207,13 +212,15 @@ def main(quick: bool = False) -> None:
                 [partial(s.forward, Q[i], Qd[i], Tau[i], we) for i in ts],
                 [partial(s.inverse_into, ws, Q[i], Qd[i], Qdd[i], wec) for i in ts],
                 [partial(s.forward_into, ws, Q[i], Qd[i], Tau[i], wec) for i in ts],
+                [partial(s.forward_into, wsw, Q[i], Qd[i], Tau[i], wec) for i in ts],
             ],
             n,
         )  # fmt: skip
-        mj_inv, mj_fwd, inv, fwd, pinv, pfwd = t.min(axis=0)
+        mj_inv, mj_fwd, inv, fwd, pinv, pfwd, pfwd_w = t.min(axis=0)
         # the ratios: medians over the rounds of the ratio within each round
-        r_inv, r_fwd, r_pinv, r_pfwd = (
-            float(np.median(t[:, i] / t[:, j])) for i, j in ((2, 0), (3, 1), (4, 0), (5, 1))
+        r_inv, r_fwd, r_pinv, r_pfwd, r_pfwd_w = (
+            float(np.median(t[:, i] / t[:, j]))
+            for i, j in ((2, 0), (3, 1), (4, 0), (5, 1), (6, 1))
         )
         reps = 1 if quick else 3
         sps, per_mj, per_mj_rounds = batch_rounds(s, tr, we, mm, d, n, 2 if quick else 7)
@@ -230,6 +237,8 @@ def main(quick: bool = False) -> None:
             "prepared_forward_us": pfwd,
             "ratio_prepared_inverse": r_pinv,
             "ratio_prepared_forward": r_pfwd,
+            "prepared_forward_warm_us": pfwd_w,
+            "ratio_prepared_forward_warm": r_pfwd_w,
             "batch_samples_per_s": sps,
             "batch_per_mj_inverse": per_mj,
             "batch_per_mj_inverse_rounds": per_mj_rounds,
@@ -242,7 +251,7 @@ def main(quick: bool = False) -> None:
         print(
             f"{name:8} {mj_inv:10.2f} {inv:9.1f} {r_inv:6.1f} {mj_fwd:10.2f} {fwd:9.1f} "
             f"{r_fwd:6.1f} {pinv:8.1f} {r_pinv:6.1f} {pfwd:8.1f} "
-            f"{r_pfwd:6.1f} {sps:9.0f} {per_mj:10.2f} "
+            f"{r_pfwd:6.1f} {pfwd_w:8.1f} {r_pfwd_w:6.1f} {sps:9.0f} {per_mj:10.2f} "
             f"{loop['pkmdyn_us_per_step']:9.1f} {loop['mj_step_us']:7.2f} {loop['ratio']:6.1f} "
             f"{ns:>7}"
         )

@@ -111,6 +111,44 @@ def test_failing_poses_raise_the_checked_calls_errors(name):
             s.forward(Q, Z, tau)
 
 
+@pytest.mark.parametrize("name", preset_names())
+def test_warm_started_forward_agrees_to_the_friction_tolerance(name):
+    """workspace(warm_start=True): forward_into starts from the last call's friction solution
+    and Newton factorisation. On consecutive samples (a servo loop's, 1 ms apart) and across
+    the whole path, qdd equals the checked forward's to the friction tolerance (|dqdd| <= 10
+    (atol_qdd + rtol |qdd|)), and the iteration differs from the cold one (on lomp: fewer
+    steps in all); a failing call (NaN tau, which poisons the friction scalars and would poison
+    a kept factorisation) raises the checked call's error, and the next call starts afresh."""
+    model, spread, we = _path(name)
+    tr = pkmdyn.default_path(model)
+    k = tr.t.size // 3
+    servo = [(tr.q[i].copy(), tr.qd[i].copy(), tr.qdd[i].copy()) for i in range(k, k + 30)]
+    seq = servo + servo[::-1] + spread
+    s = Solver(model, "numba")
+    opt = pkmdyn.SolverOptions()
+    cold, warm = s.workspace(outputs="tau"), s.workspace(outputs="tau", warm_start=True)
+    assert warm.warm_start and not cold.warm_start
+    steps = {"cold": [], "warm": []}
+    for i, (q, qd, qdd) in enumerate(seq):
+        tau = s.inverse(q, qd, qdd, we)
+        if i in (0, 45):  # a fresh workspace's first call factorises, a later one does not
+            with pytest.raises(InputError, match=r"^tau: values must be finite"):
+                s.forward_into(warm, q, qd, tau * np.nan, we)
+        want = s.forward(q, qd, tau, we)
+        s.forward_into(cold, q, qd, tau, we)
+        _same(cold.qdd, want)
+        s.forward_into(warm, q, qd, tau, we)
+        for key, ws in (("cold", cold), ("warm", warm)):
+            steps[key].append(int(ws.fd_info[0]))
+        tol = 10 * (opt.atol_qdd + opt.rtol * np.abs(want).max())
+        assert np.abs(warm.qdd - want).max() <= tol, (i, np.abs(warm.qdd - want).max(), tol)
+    assert steps["warm"] != steps["cold"]
+    if name == "lomp":
+        assert sum(steps["warm"][:60]) < sum(steps["cold"][:60]), steps
+    with pytest.raises(InputError, match="warm_start"):
+        s.workspace(warm_start=1)
+
+
 def test_options_conversions_and_misuse():
     model, poses, we = _path("prs3", n=5)
     s = Solver(model, "numba")

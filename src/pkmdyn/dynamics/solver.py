@@ -282,6 +282,9 @@ if HAVE_NUMBA:  # forward dynamics: kinematics at (q, qd, 0) and at the nq unit 
                     info[1] = 1
         if info[1] != 0 and info[1] != 2:  # see _FAILED_POSE
             mot[nb * 48 + 2 * n] = 0.0
+        if info[1] != 0:  # a warm-started next call starts from zero
+            for i in range(s.shape[0]):
+                s[i] = 0.0
 
     # ---- the prepared calls (Solver.inverse_into / forward_into): the packed entry points
     # behind a length check that costs nanoseconds and keeps a wrong-length array from being
@@ -666,6 +669,19 @@ class Solver:
             )
             self._fd_work = np.zeros(nb * 48 + 2 * n + self._nks + nb * 6 * n + ws)
 
+    def _fd_packed_keep(self):
+        """The forward blobs with Newton's factorisation kept from call to call (the warm-
+        started workspaces'), made once."""
+        if getattr(self, "_fd_keep", None) is None:
+            from ..solver.compiled import forward as cf
+            from ..solver.compiled import pack as compiled_pack
+
+            extra = cf.forward_arrays(self._low, self.options or SolverOptions(), keep=True)
+            self._fd_keep = compiled_pack(
+                self._low, extra, self._kin[1:], kind=int(self._kin[0]), nq=self.nq
+            )
+        return self._fd_keep
+
     def _forward_single(self, q, qd, tau, wrench_ext, friction, out):
         # finiteness is checked only when the kernel fails (a NaN input makes qdd NaN, which
         # fails): the same errors, without two isfinite passes on every servo-loop call
@@ -811,7 +827,9 @@ class Solver:
 
     # ------------------------------------------------------------------------------------
     # the prepared calls (a servo loop's: no allocation, no validation per call)
-    def workspace(self, *, friction: bool = True, outputs: str = "all") -> Workspace:
+    def workspace(
+        self, *, friction: bool = True, outputs: str = "all", warm_start: bool = False
+    ) -> Workspace:
         """A workspace for :meth:`inverse_into` and :meth:`forward_into`, made once.
 
         Like MuJoCo's ``MjData``: the packed model, every buffer and the result arrays are
@@ -827,6 +845,14 @@ class Solver:
             Iterate the load-dependent friction in both calls (False: frictionless).
         outputs : {"tau", "all"}
             :meth:`inverse_into` fills ``ws.wrench`` too with ``"all"``.
+        warm_start : bool
+            :meth:`forward_into` starts the friction iteration from the previous call's
+            friction scalars and Newton factorisation, as MuJoCo's ``mj_forward`` starts from
+            ``qacc_warmstart`` (the compiled closed loop does the same): fewer Newton steps
+            along a path (lomp 6 -> 4), and its results equal :meth:`forward`'s to the friction
+            tolerance (``atol_qdd + rtol |qdd|`` of :class:`~pkmdyn.solver.SolverOptions`)
+            instead of bit for bit. After a failing call the next one starts from zero.
+            :meth:`inverse_into` is not affected.
 
         Returns
         -------
@@ -839,7 +865,9 @@ class Solver:
         """
         if outputs not in OUTPUTS:
             raise InputError(f"outputs must be one of {OUTPUTS}, got {outputs!r}")
-        return Workspace(self, flag(friction, "friction"), outputs == "all")
+        return Workspace(
+            self, flag(friction, "friction"), outputs == "all", flag(warm_start, "warm_start")
+        )
 
     def inverse_into(self, ws, q, qd, qdd, wrench_ext=None) -> None:
         """:meth:`inverse` for one pose into ``ws.tau`` [N] (and ``ws.wrench`` [N, N·m]).
@@ -904,7 +932,8 @@ class Solver:
         :meth:`inverse_into`: no allocation, no validation (float64 C-contiguous arrays; a
         wrong length raises InputError), results bit-identical to ``forward(q, qd, tau,
         wrench_ext, friction=ws.friction)`` after the same sequence of calls, the same errors.
-        The friction scalars start from zero on every call, as in :meth:`forward`.
+        The friction scalars start from zero on every call, as in :meth:`forward`, unless the
+        workspace was made with ``warm_start=True`` (see :meth:`workspace`).
 
         Parameters
         ----------
@@ -1004,15 +1033,20 @@ class Workspace:
         Forward call: friction iterations, status (0 ok).
     friction : bool
     outputs : {"tau", "all"}
+    warm_start : bool
+        :meth:`~Solver.forward_into` starts from the last call's friction solution.
     compiled : bool
         True when the calls run the compiled entry points (numba backend, compiled
         kinematics); False: they run the checked calls and copy.
     """
 
-    def __init__(self, solver: Solver, friction: bool, want_W: bool) -> None:
+    def __init__(
+        self, solver: Solver, friction: bool, want_W: bool, warm_start: bool = False
+    ) -> None:
         self._solver = solver
         self.friction = friction
         self.outputs = "all" if want_W else "tau"
+        self.warm_start = warm_start
         self._want_W = want_W
         nq, na, nj = solver.nq, solver.na, solver.nj
         self.tau = np.zeros(na)
@@ -1027,13 +1061,13 @@ class Workspace:
         solver._fd_setup()
         self._nq = int(nq)
         self._fb, self._ib = solver._packed
-        self._fd_fb, self._fd_ib = solver._fd_packed
+        self._fd_fb, self._fd_ib = solver._fd_packed_keep() if warm_start else solver._fd_packed
         self._work = np.zeros_like(solver._work)
         self._fd_work = np.zeros_like(solver._fd_work)
         self._s = np.zeros_like(solver._fd_s)
         self._zero6 = np.zeros(6)
         self._flags = (2 if friction else 0) | (4 if want_W else 0)
-        self._fd_flags = (2 if friction else 0) | 8
+        self._fd_flags = (2 if friction else 0) | (0 if warm_start else 8)
         _load_prepared(self)
 
 

@@ -589,8 +589,14 @@ def forward_sample(
     if not done:
         info[0] = max_iter
         info[1] = STATUS_NOT_CONVERGED
+    finite = True
     for i in range(nq):
         qdd_out[i] = mon[i]
+        finite = finite and math.isfinite(mon[i])
+    if not (done and finite):
+        # a NaN input (tau) stops at once (NaN changes nothing in the max above; the caller
+        # flags the NaN qdd) and may have factorised a NaN matrix: the next call refreshes
+        kept[0] = 0.0
 
 
 @njit(cache=True)
