@@ -852,7 +852,8 @@ class Solver:
             along a path (lomp 6 -> 4), and its results equal :meth:`forward`'s to the friction
             tolerance (``atol_qdd + rtol |qdd|`` of :class:`~pkmdyn.solver.SolverOptions`)
             instead of bit for bit. After a failing call the next one starts from zero.
-            :meth:`inverse_into` is not affected.
+            :meth:`inverse_into` is not affected, nor a workspace that is not ``compiled``
+            (it runs the checked calls).
 
         Returns
         -------
