@@ -65,12 +65,16 @@ OUT = Path(__file__).resolve().parent / "out" / "bench.json"
 def per_call_rounds(fs, n, rounds=7):
     """Per-call times [µs] of the functions ``fs``, (rounds, len(fs)): every round times each of
     them in turn (n calls), so that a burst of load on this shared machine hits both sides of a
-    ratio taken within one round. An entry that is a list of m functions (one per sample) is
-    called in the order 0, 1, ..., m - 1, m - 1, ..., 0, 0, 1, ... (consecutive samples)."""
+    ratio taken within one round, in the reverse order every other round (in a fixed order the
+    later of two identical calls measured up to 11% slower, 2026-12-25). An entry that is a
+    list of m functions (one per sample) is called in the order 0, 1, ..., m - 1, m - 1, ...,
+    0, 0, 1, ... (consecutive samples)."""
     seqs = [[f] * n if callable(f) else [f[_bounce(j, len(f))] for j in range(n)] for f in fs]
     t = np.empty((rounds, len(fs)))
     for r in range(rounds):
-        for i, seq in enumerate(seqs):
+        order = range(len(seqs)) if r % 2 == 0 else range(len(seqs) - 1, -1, -1)
+        for i in order:
+            seq = seqs[i]
             t0 = time.perf_counter()
             for f in seq:
                 f()
