@@ -661,26 +661,14 @@ class Solver:
         self._fd_J = np.zeros((nb, 6, n))
         self._fd_s = np.zeros(self._low.nf)
         self._fd_info = np.zeros(2, dtype=np.int64)
-        self._fd_packed = None
+        self._fd_packed = self._fd_keep = None
         if comp is not None:
-            kind = int(self._kin[0])
-            self._fd_packed = compiled_pack(
-                self._low, self._fd_extra, self._kin[1:], kind=kind, nq=self.nq
-            )
+            kind, kin = int(self._kin[0]), self._kin[1:]
+            self._fd_packed = compiled_pack(self._low, self._fd_extra, kin, kind=kind, nq=self.nq)
+            # the warm-started workspaces': Newton's factorisation kept from call to call
+            extra = cf.forward_arrays(self._low, opt, keep=True)
+            self._fd_keep = compiled_pack(self._low, extra, kin, kind=kind, nq=self.nq)
             self._fd_work = np.zeros(nb * 48 + 2 * n + self._nks + nb * 6 * n + ws)
-
-    def _fd_packed_keep(self):
-        """The forward blobs with Newton's factorisation kept from call to call (the warm-
-        started workspaces'), made once."""
-        if getattr(self, "_fd_keep", None) is None:
-            from ..solver.compiled import forward as cf
-            from ..solver.compiled import pack as compiled_pack
-
-            extra = cf.forward_arrays(self._low, self.options or SolverOptions(), keep=True)
-            self._fd_keep = compiled_pack(
-                self._low, extra, self._kin[1:], kind=int(self._kin[0]), nq=self.nq
-            )
-        return self._fd_keep
 
     def _forward_single(self, q, qd, tau, wrench_ext, friction, out):
         # finiteness is checked only when the kernel fails (a NaN input makes qdd NaN, which
@@ -1062,7 +1050,7 @@ class Workspace:
         solver._fd_setup()
         self._nq = int(nq)
         self._fb, self._ib = solver._packed
-        self._fd_fb, self._fd_ib = solver._fd_packed_keep() if warm_start else solver._fd_packed
+        self._fd_fb, self._fd_ib = solver._fd_keep if warm_start else solver._fd_packed
         self._work = np.zeros_like(solver._work)
         self._fd_work = np.zeros_like(solver._fd_work)
         self._s = np.zeros_like(solver._fd_s)
