@@ -226,7 +226,9 @@ def client():
     pytest.importorskip("pyarrow")
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=False)
+    cluster = LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, dashboard_address=":0"
+    )  # ":0": a free port for the scheduler's HTTP server, not 8787 (see test_sweep.py)
     with Client(cluster) as c:
         yield c
     cluster.close()

@@ -37,7 +37,9 @@ def _write(tmp_path, name, text):
 def cluster():
     from distributed import LocalCluster
 
-    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    # ":0": the scheduler's HTTP server on a free port (with None it still takes 8787, and a
+    # cluster of the other test worker holding it gave a "Port 8787 is already in use" warning)
+    c = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
     yield c
     c.close()
 
