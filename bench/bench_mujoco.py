@@ -20,6 +20,12 @@ round, so that a burst of load on the machine hits both sides of it):
   ``ratio_prepared_forward_warm``: ``forward_into`` on a ``workspace(warm_start=True)``, which
   starts each call's friction iteration from the last call's solution (as ``mj_forward`` starts
   from ``qacc_warmstart``; equal to the cold call to the friction tolerance).
+* ``prepared_inverse_frictionless_us``, ``prepared_forward_frictionless_us`` and their
+  ratios ``ratio_prepared_inverse_frictionless``, ``ratio_prepared_forward_frictionless``: the
+  prepared calls on a ``workspace(friction=False, outputs="all")``, i.e. MuJoCo's own work
+  (frictionless) plus pkmdyn's loop closure and every joint reaction, so that the table shows
+  how much of the gap is the friction iteration; ``friction_solves``: the median solves per
+  pose of the friction-converged prepared inverse and forward (``ws.info[0]``).
 * ``batch_samples_per_s`` (friction converged, tau only, the default path repeated to about
   2 x 10^4 samples, on every thread) and ``batch_per_mj_inverse`` = samples per mj_inverse call
   time, in 7 rounds that each time mj_inverse (one thread) and then the batch: the best round's
@@ -152,6 +158,22 @@ def batch_rounds(s, tr, we, mm, d, n, rounds=7, samples=20000):
     return float(sps.max()), float(sps.max() * t[:, 0].min()), float(np.median(sps * t[:, 0]))
 
 
+def friction_solves(s, ws, Q, Qd, Qdd, Tau, wec):
+    """Median solves per pose of the friction iteration, prepared inverse and forward, over
+    the timed samples (``ws.info[0]``; 1 = the frictionless solve alone)."""
+    out = {}
+    for kind in ("inverse", "forward"):
+        n = []
+        for i in range(len(Q)):
+            if kind == "inverse":
+                s.inverse_into(ws, Q[i], Qd[i], Qdd[i], wec)
+            else:
+                s.forward_into(ws, Q[i], Qd[i], Tau[i], wec)
+            n.append(int(ws.info[0]))
+        out[kind] = float(np.median(n))
+    return out
+
+
 def newton_steps(model, tr):
     mech = mechanism_for(model)
     if mech.name != "generic":
@@ -179,11 +201,15 @@ def main(quick: bool = False) -> None:
     head = (
         f"{'preset':8} {'mj_inverse':>10} {'inverse':>9} {'ratio':>6} {'mj_forward':>10} "
         f"{'forward':>9} {'ratio':>6} {'prep inv':>8} {'ratio':>6} {'prep fwd':>8} {'ratio':>6} "
-        f"{'warm fwd':>8} {'ratio':>6} "
+        f"{'warm fwd':>8} {'ratio':>6} {'inv, no fr':>10} {'ratio':>6} {'fwd, no fr':>10} "
+        f"{'ratio':>6} {'solves':>6} "
         f"{'batch/s':>9} {'per mj_inv':>10} {'loop/step':>9} {'mj_step':>7} {'ratio':>6} "
         f"{'newton':>7}"
     )
-    print("one pose [µs], pkmdyn friction-converged with every reaction; MuJoCo frictionless")
+    print(
+        'one pose [µs], pkmdyn friction-converged with every reaction ("no fr": frictionless, '
+        "every reaction; solves: friction solves inverse/forward); MuJoCo frictionless"
+    )
     print(head)
     for name in preset_names():
         model = pkmdyn.load_model(name)
@@ -207,6 +233,7 @@ def main(quick: bool = False) -> None:
         s.forward(Q[0], Qd[0], Tau[0], we)
         ws = s.workspace(outputs="all")
         wsw = s.workspace(outputs="tau", warm_start=True)
+        ws0 = s.workspace(friction=False, outputs="all")
         ts = range(len(Q))
         t = per_call_rounds(
             [
@@ -217,15 +244,18 @@ def main(quick: bool = False) -> None:
                 [partial(s.inverse_into, ws, Q[i], Qd[i], Qdd[i], wec) for i in ts],
                 [partial(s.forward_into, ws, Q[i], Qd[i], Tau[i], wec) for i in ts],
                 [partial(s.forward_into, wsw, Q[i], Qd[i], Tau[i], wec) for i in ts],
+                [partial(s.inverse_into, ws0, Q[i], Qd[i], Qdd[i], wec) for i in ts],
+                [partial(s.forward_into, ws0, Q[i], Qd[i], Tau[i], wec) for i in ts],
             ],
             n,
         )  # fmt: skip
-        mj_inv, mj_fwd, inv, fwd, pinv, pfwd, pfwd_w = t.min(axis=0)
+        mj_inv, mj_fwd, inv, fwd, pinv, pfwd, pfwd_w, pinv0, pfwd0 = t.min(axis=0)
         # the ratios: medians over the rounds of the ratio within each round
-        r_inv, r_fwd, r_pinv, r_pfwd, r_pfwd_w = (
+        r_inv, r_fwd, r_pinv, r_pfwd, r_pfwd_w, r_pinv0, r_pfwd0 = (
             float(np.median(t[:, i] / t[:, j]))
-            for i, j in ((2, 0), (3, 1), (4, 0), (5, 1), (6, 1))
+            for i, j in ((2, 0), (3, 1), (4, 0), (5, 1), (6, 1), (7, 0), (8, 1))
         )
+        solves = friction_solves(s, ws, Q, Qd, Qdd, Tau, wec)
         reps = 1 if quick else 3
         sps, per_mj, per_mj_rounds = batch_rounds(s, tr, we, mm, d, n, 2 if quick else 7)
         steps = newton_steps(model, tr)
@@ -243,6 +273,11 @@ def main(quick: bool = False) -> None:
             "ratio_prepared_forward": r_pfwd,
             "prepared_forward_warm_us": pfwd_w,
             "ratio_prepared_forward_warm": r_pfwd_w,
+            "prepared_inverse_frictionless_us": pinv0,
+            "ratio_prepared_inverse_frictionless": r_pinv0,
+            "prepared_forward_frictionless_us": pfwd0,
+            "ratio_prepared_forward_frictionless": r_pfwd0,
+            "friction_solves": solves,
             "batch_samples_per_s": sps,
             "batch_per_mj_inverse": per_mj,
             "batch_per_mj_inverse_rounds": per_mj_rounds,
@@ -255,7 +290,9 @@ def main(quick: bool = False) -> None:
         print(
             f"{name:8} {mj_inv:10.2f} {inv:9.1f} {r_inv:6.1f} {mj_fwd:10.2f} {fwd:9.1f} "
             f"{r_fwd:6.1f} {pinv:8.1f} {r_pinv:6.1f} {pfwd:8.1f} "
-            f"{r_pfwd:6.1f} {pfwd_w:8.1f} {r_pfwd_w:6.1f} {sps:9.0f} {per_mj:10.2f} "
+            f"{r_pfwd:6.1f} {pfwd_w:8.1f} {r_pfwd_w:6.1f} {pinv0:10.1f} {r_pinv0:6.1f} "
+            f"{pfwd0:10.1f} {r_pfwd0:6.1f} {solves['inverse']:3.0f}/{solves['forward']:<2.0f} "
+            f"{sps:9.0f} {per_mj:10.2f} "
             f"{loop['pkmdyn_us_per_step']:9.1f} {loop['mj_step_us']:7.2f} {loop['ratio']:6.1f} "
             f"{ns:>7}"
         )
