@@ -200,6 +200,42 @@ def test_lowered_joint_lists_are_the_nonzero_cut_coefficients(name):
         assert (low.joint_i[j, 4 + n :] == -1).all()
 
 
+@pytest.mark.parametrize("name", [*preset_names(), "toy"])
+def test_lowered_friction_lists_are_the_free_directions_each_scalar_enters(name):
+    """fric_i[f, 4:] lists exactly the free directions k whose joint's equations the unit
+    wrench of friction scalar f enters (cmat[j, f] != 0, cmat of the forward kernel built
+    from g_sel - I independently), in increasing order, with the kernel's coefficient (-1 on
+    the scalar's own joint, else -kappa) equal to cmat, and each k's row among the
+    non-actuated free directions (-1 for an actuated one): the inverse kernel builds the
+    friction map over these lists only."""
+    from pkmdyn.solver.compiled import forward as cf
+    from pkmdyn.solver.compiled import lower
+    from toy.slider import MODEL_FILE
+
+    low = lower(pkmdyn.load_model(MODEL_FILE if name == "toy" else name))
+    cmat, _, _ = cf.forward_arrays(low, SolverOptions())
+    nf, nfree = low.nf, low.free_i.shape[0]
+    assert low.fric_i.shape == (nf, 5 + 2 * nfree)
+    free_joint, act = low.free_i[:, 0], low.free_i[:, 3]
+    assert nf > 0
+    for f in range(nf):
+        want = [k for k in range(nfree) if cmat[free_joint[k], f] != 0.0]
+        n = low.fric_i[f, 4]
+        ks = low.fric_i[f, 5 : 5 + n]
+        np.testing.assert_array_equal(ks, want)
+        assert (low.fric_i[f, 5 + n : 5 + nfree] == -1).all()
+        jf = low.fric_i[f, 0]
+        for k in ks:
+            j = free_joint[k]
+            ck = -1.0 if j == jf else -low.kappa[j, jf]
+            assert ck == cmat[j, f]
+        rows = low.fric_i[f, 5 + nfree : 5 + nfree + n]
+        np.testing.assert_array_equal(
+            rows, [-1 if act[k] >= 0 else int((act[:k] < 0).sum()) for k in ks]
+        )
+        assert (low.fric_i[f, 5 + nfree + n :] == -1).all()
+
+
 def test_ups_up_com_jacobian_matches_unit_velocity_motion(lomp):
     """The velocity-only COM Jacobian equals the full kinematics at the unit velocities e_i
     (1e-13 relative), and a central finite difference of the COM positions (1e-6 relative,

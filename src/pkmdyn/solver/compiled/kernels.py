@@ -216,20 +216,25 @@ def _friction_map(
 
 @njit(cache=True)
 def _friction_lam(
-    dims, joint_i, kappa, free_i, fric_i, centre, s_dir, twist, Ainv, Lam, Tdir, dl,
+    dims, joint_i, kappa, free_i, fric_i, centre, s_dir, twist, AinvT, LamT, Tdir, dl,
 ):  # fmt: skip
     """The friction scalars' map through the multipliers, for the substitution iteration:
-    Lam (nl, nf) = d lam / d s, Tdir (na, nf) the direct part of d tau / d s (tau_s = Tdir s
-    + B Lam s), and the direct joint-force terms as rows (j, f, c) of ``dl``: joint j gets
-    c s_f d_f [N]. Returns the number of rows of ``dl``.
+    LamT (nf, nl) = (d lam / d s)^T, Tdir (na, nf) the direct part of d tau / d s (tau_s = Tdir
+    s + B Lam s), and the direct joint-force terms as rows (j, f, c) of ``dl``: joint j gets
+    c s_f d_f [N]. ``AinvT`` is the transposed inverse of the free rows' matrix. Returns the
+    number of rows of ``dl``.
 
     The unit wrench of a scalar touches only its joint and, for a cut joint, the tree joints
-    above it, so a column costs a few multiples of nl; the joint forces of a step are then
-    W0 + C Lam s + the direct terms (nl nf + 3 nj nnz), where the explicit (nj, 3, nf) map
-    that Newton needs (:func:`_friction_map`) costs 3 nj nnz per column to build. The unit
-    wrench and free-direction terms are written out as in :func:`_friction_map` on purpose:
-    as a function called per (scalar, direction) they made this map 4x slower."""
-    nj, nl, nf, nfree = dims[1], dims[2], dims[3], dims[4]
+    above it: its nonzero free-direction terms are listed in ``fric_i[f, 4:]`` (see
+    :class:`.lower.Lowered`), so a column costs a few multiples of nl; the joint forces of a
+    step are then W0 + C Lam s + the direct terms (nl nf + 3 nj nnz), where the explicit
+    (nj, 3, nf) map that Newton needs (:func:`_friction_map`) costs 3 nj nnz per column to
+    build. Transposed, each scalar's multipliers are one contiguous row, updated from
+    contiguous rows of AinvT (vectorised; strided columns were a third of this function's
+    time on stewart). The unit wrench and free-direction terms are written out as in
+    :func:`_friction_map` on purpose: as a function called per (scalar, direction) they made
+    this map 4x slower."""
+    nj, nl, nf, nfree, na = dims[1], dims[2], dims[3], dims[4], dims[5]
     nd = 0
     for f in range(nf):
         jf = fric_i[f, 0]
@@ -242,31 +247,26 @@ def _friction_lam(
             u3, u4, u5 = c1 * d2 - c2 * d1, c2 * d0 - c0 * d2, c0 * d1 - c1 * d0
         jf_cut = joint_i[jf, 2] == 0
         for m in range(nl):
-            Lam[m, f] = 0.0
-        r = 0
-        for k in range(nfree):
+            LamT[f, m] = 0.0
+        for a in range(na):
+            Tdir[a, f] = 0.0
+        # e = twist . (g - fj): g - fj is -u on a tree joint's own row, -kappa u on the tree
+        # joints above a cut joint; lam = -A^-1 e_free, accumulated row by row of AinvT
+        for p in range(5, 5 + fric_i[f, 4]):
+            k = fric_i[f, p]
             j = free_i[k, 0]
-            ck = 0.0
-            if j == jf:
-                if not jf_cut:
-                    ck = -1.0
-            elif jf_cut and joint_i[j, 2] != 0:
-                ck = -kappa[j, jf]
-            if ck == 0.0:
-                ek = 0.0
-            else:
-                ek = ck * (
-                    twist[k, 0] * u0 + twist[k, 1] * u1 + twist[k, 2] * u2
-                    + twist[k, 3] * u3 + twist[k, 4] * u4 + twist[k, 5] * u5
-                )  # fmt: skip
+            ck = -1.0 if j == jf else -kappa[j, jf]
+            ek = ck * (
+                twist[k, 0] * u0 + twist[k, 1] * u1 + twist[k, 2] * u2
+                + twist[k, 3] * u3 + twist[k, 4] * u4 + twist[k, 5] * u5
+            )  # fmt: skip
             a = free_i[k, 3]
             if a >= 0:
                 Tdir[a, f] = ek
-            else:
-                if ek != 0.0:
-                    for m in range(nl):
-                        Lam[m, f] -= Ainv[m, r] * ek
-                r += 1
+            elif ek != 0.0:
+                r = fric_i[f, p + nfree]
+                for m in range(nl):
+                    LamT[f, m] -= AinvT[r, m] * ek
         if jf_cut and fric_i[f, 2] == 0:  # a force on a cut joint: it and the tree above it
             dl[nd, 0], dl[nd, 1], dl[nd, 2] = jf, f, 1.0
             nd += 1
@@ -413,7 +413,7 @@ def solve_sample(
     o += nj * 6
     T = view(wk, o, (na, nf))
     o += na * nf
-    Lam = view(wk, o, (nl, nf))
+    LamT = view(wk, o, (nf, nl))
     o += nl * nf
     dterm = view(wk, o, (nf * (nj + 1), 3))
     o += nf * (nj + 1) * 3
@@ -653,8 +653,11 @@ def solve_sample(
                 T, G, e, lam_s,
             )  # fmt: skip
         else:
+            for m_ in range(nl):  # A is free after the inversion: it holds Ainv^T
+                for k in range(nl):
+                    A[m_, k] = Ainv[k, m_]
             nd = _friction_lam(
-                dims, joint_i, kappa, free_i, fric_i, centre, s_dir, twist, Ainv, Lam, T, dterm
+                dims, joint_i, kappa, free_i, fric_i, centre, s_dir, twist, A, LamT, T, dterm
             )
         done = False
         done_eng = eng_tol <= 0.0
@@ -691,7 +694,7 @@ def solve_sample(
                 for f in range(nf):
                     sf = s[f]
                     for m_ in range(nl):
-                        lam_s[m_] += Lam[m_, f] * sf
+                        lam_s[m_] += LamT[f, m_] * sf
                 for k in range(nfree):
                     ai = free_i[k, 3]
                     if ai >= 0:
@@ -828,8 +831,8 @@ def unpack(fb, ib):
     o += nj * (4 + nl)
     free_i = view(ib, o, (nfree, 4))
     o += nfree * 4
-    fric_i = view(ib, o, (nf, 4))
-    o += nf * 4
+    fric_i = view(ib, o, (nf, 5 + 2 * nfree))
+    o += nf * (5 + 2 * nfree)
     cut_i = view(ib, o, (nl, 2))
     o = 0
     centre_local = view(fb, o, (nj, 3))

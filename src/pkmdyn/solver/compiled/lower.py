@@ -50,8 +50,12 @@ class Lowered:
         joint, owner body (ground = nb), rotation flag, actuator index (-1: none).
     free_local : ndarray (nfree, 3)
         Unit free axis in the owner frame.
-    fric_i : ndarray (nf, 4) int
-        joint, owner, rotation flag, isotropic flag.
+    fric_i : ndarray (nf, 5 + 2 nfree) int
+        joint, owner, rotation flag, isotropic flag, then the number n of free directions k on
+        which the scalar's unit wrench has a nonzero coefficient (its own tree joint's, and
+        for a cut joint those of the tree joints above it with kappa != 0), those k in
+        increasing order (n of them, then -1), and from column 5 + nfree each one's row among
+        the non-actuated free directions (-1 for an actuated one, and after the n).
     fric_local : ndarray (nf, 3)
         Unit friction axis in the owner frame.
     law : ndarray (nf, 8)
@@ -264,6 +268,7 @@ def lower(model, options: SolverOptions | None = None, laws=None) -> Lowered:
         return np.ascontiguousarray(np.asarray(a, dtype=dtype))
 
     coef = (np.eye(nj)[:, tr.c_joint] - tr.kappa[:, tr.c_joint]).reshape(nj, nl)
+    fric_free = _friction_free_lists(tr, nf, nfree)
     nz = np.full((nj, 1 + nl), -1, np.int64)
     for j in range(nj):
         ms = np.flatnonzero(coef[j])
@@ -285,8 +290,13 @@ def lower(model, options: SolverOptions | None = None, laws=None) -> Lowered:
         free_local=c(np.asarray(tr.f_local).reshape(nfree, 3)),
         fric_i=c(
             np.column_stack(
-                [tr.s_joint, tr.s_owner, tr.s_rot.astype(int), tr.s_iso.astype(int)]
-            ).reshape(nf, 4),
+                [
+                    np.column_stack(
+                        [tr.s_joint, tr.s_owner, tr.s_rot.astype(int), tr.s_iso.astype(int)]
+                    ).reshape(nf, 4),
+                    fric_free,
+                ]
+            ),
             np.int64,
         ),
         fric_local=c(np.asarray(tr.s_local).reshape(nf, 3)),
@@ -297,6 +307,33 @@ def lower(model, options: SolverOptions | None = None, laws=None) -> Lowered:
         gravity=c(model.gravity),
         opts=opts,
     )
+
+
+def _friction_free_lists(tr, nf: int, nfree: int) -> np.ndarray:
+    """Columns 4: of ``fric_i`` (see :class:`Lowered`): for each friction scalar the free
+    directions its unit wrench enters with a nonzero coefficient (-1 on its own tree joint's,
+    -kappa on those of the tree joints above a cut joint), and their rows among the
+    non-actuated free directions."""
+    out = np.full((nf, 1 + 2 * nfree), -1, np.int64)
+    f_joint = np.asarray(tr.f_joint, int).reshape(nfree)
+    f_act = np.asarray(tr.f_act, int).reshape(nfree)
+    row = np.cumsum(f_act < 0) - 1
+    for f in range(nf):
+        jf = int(tr.s_joint[f])
+        cut = not tr.is_tree[jf]
+        ks = []
+        for k in range(nfree):
+            j = f_joint[k]
+            if j == jf:
+                nonzero = not cut
+            else:
+                nonzero = cut and bool(tr.is_tree[j]) and tr.kappa[j, jf] != 0.0
+            if nonzero:
+                ks.append(k)
+        out[f, 0] = len(ks)
+        out[f, 1 : 1 + len(ks)] = ks
+        out[f, 1 + nfree : 1 + nfree + len(ks)] = np.where(f_act[ks] < 0, row[ks], -1)
+    return out
 
 
 def with_newton(low: Lowered, newton: bool) -> Lowered:
