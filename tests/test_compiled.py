@@ -204,10 +204,11 @@ def test_lowered_joint_lists_are_the_nonzero_cut_coefficients(name):
 def test_lowered_friction_lists_are_the_free_directions_each_scalar_enters(name):
     """fric_i[f, 4:] lists exactly the free directions k whose joint's equations the unit
     wrench of friction scalar f enters (cmat[j, f] != 0, cmat of the forward kernel built
-    from g_sel - I independently), in increasing order, with the kernel's coefficient (-1 on
-    the scalar's own joint, else -kappa) equal to cmat, and each k's row among the
-    non-actuated free directions (-1 for an actuated one): the inverse kernel builds the
-    friction map over these lists only."""
+    from g_sel - I independently) and on which it can do work (the twist of a sliding
+    direction, (u, 0), has an exactly zero product with a friction moment, (0, d)), in
+    increasing order, with the kernel's coefficient (-1 on the scalar's own joint, else
+    -kappa) equal to cmat, and each k's row among the non-actuated free directions (-1 for an
+    actuated one): the inverse kernel builds its friction map over these lists only."""
     from pkmdyn.solver.compiled import forward as cf
     from pkmdyn.solver.compiled import lower
     from toy.slider import MODEL_FILE
@@ -216,10 +217,15 @@ def test_lowered_friction_lists_are_the_free_directions_each_scalar_enters(name)
     cmat, _, _ = cf.forward_arrays(low, SolverOptions())
     nf, nfree = low.nf, low.free_i.shape[0]
     assert low.fric_i.shape == (nf, 5 + 2 * nfree)
-    free_joint, act = low.free_i[:, 0], low.free_i[:, 3]
+    free_joint, free_rot, act = low.free_i[:, 0], low.free_i[:, 2], low.free_i[:, 3]
     assert nf > 0
     for f in range(nf):
-        want = [k for k in range(nfree) if cmat[free_joint[k], f] != 0.0]
+        moment = low.fric_i[f, 2] != 0
+        want = [
+            k
+            for k in range(nfree)
+            if cmat[free_joint[k], f] != 0.0 and (free_rot[k] != 0 or not moment)
+        ]
         n = low.fric_i[f, 4]
         ks = low.fric_i[f, 5 : 5 + n]
         np.testing.assert_array_equal(ks, want)

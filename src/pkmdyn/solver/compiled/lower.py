@@ -51,11 +51,12 @@ class Lowered:
     free_local : ndarray (nfree, 3)
         Unit free axis in the owner frame.
     fric_i : ndarray (nf, 5 + 2 nfree) int
-        joint, owner, rotation flag, isotropic flag, then the number n of free directions k on
-        which the scalar's unit wrench has a nonzero coefficient (its own tree joint's, and
-        for a cut joint those of the tree joints above it with kappa != 0), those k in
-        increasing order (n of them, then -1), and from column 5 + nfree each one's row among
-        the non-actuated free directions (-1 for an actuated one, and after the n).
+        joint, owner, rotation flag, isotropic flag, then the number n of free directions k
+        on which the scalar's unit wrench has a nonzero coefficient (its own tree joint's,
+        and for a cut joint those of the tree joints above it with kappa != 0) and can do
+        work (not a moment on a sliding direction, whose twist . wrench is exactly 0), those
+        k in increasing order (n of them, then -1), and from column 5 + nfree each one's row
+        among the non-actuated free directions (-1 for an actuated one, and after the n).
     fric_local : ndarray (nf, 3)
         Unit friction axis in the owner frame.
     law : ndarray (nf, 8)
@@ -312,11 +313,12 @@ def lower(model, options: SolverOptions | None = None, laws=None) -> Lowered:
 def _friction_free_lists(tr, nf: int, nfree: int) -> np.ndarray:
     """Columns 4: of ``fric_i`` (see :class:`Lowered`): for each friction scalar the free
     directions its unit wrench enters with a nonzero coefficient (-1 on its own tree joint's,
-    -kappa on those of the tree joints above a cut joint), and their rows among the
-    non-actuated free directions."""
+    -kappa on those of the tree joints above a cut joint) and on which a moment can do work,
+    and their rows among the non-actuated free directions."""
     out = np.full((nf, 1 + 2 * nfree), -1, np.int64)
     f_joint = np.asarray(tr.f_joint, int).reshape(nfree)
     f_act = np.asarray(tr.f_act, int).reshape(nfree)
+    f_rot = np.asarray(tr.f_rot, bool).reshape(nfree)
     row = np.cumsum(f_act < 0) - 1
     for f in range(nf):
         jf = int(tr.s_joint[f])
@@ -328,7 +330,7 @@ def _friction_free_lists(tr, nf: int, nfree: int) -> np.ndarray:
                 nonzero = not cut
             else:
                 nonzero = cut and bool(tr.is_tree[j]) and tr.kappa[j, jf] != 0.0
-            if nonzero:
+            if nonzero and (f_rot[k] or not tr.s_rot[f]):
                 ks.append(k)
         out[f, 0] = len(ks)
         out[f, 1 : 1 + len(ks)] = ks
