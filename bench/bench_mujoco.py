@@ -25,7 +25,8 @@ round, so that a burst of load on the machine hits both sides of it):
   prepared calls on a ``workspace(friction=False, outputs="all")``, i.e. MuJoCo's own work
   (frictionless) plus pkmdyn's loop closure and every joint reaction, so that the table shows
   how much of the gap is the friction iteration; ``friction_solves``: the median solves per
-  pose of the friction-converged prepared inverse and forward (``ws.info[0]``).
+  pose of the friction-converged prepared inverse and forward (``ws.info[0]``,
+  ``ws.fd_info[0]``).
 * ``batch_samples_per_s`` (friction converged, tau only, the default path repeated to about
   2 x 10^4 samples, on every thread) and ``batch_per_mj_inverse`` = samples per mj_inverse call
   time, in 7 rounds that each time mj_inverse (one thread) and then the batch: the best round's
@@ -160,16 +161,17 @@ def batch_rounds(s, tr, we, mm, d, n, rounds=7, samples=20000):
 
 def friction_solves(s, ws, Q, Qd, Qdd, Tau, wec):
     """Median solves per pose of the friction iteration, prepared inverse and forward, over
-    the timed samples (``ws.info[0]``; 1 = the frictionless solve alone)."""
+    the timed samples (``ws.info[0]``, ``ws.fd_info[0]``; 1 = the frictionless solve alone)."""
     out = {}
     for kind in ("inverse", "forward"):
         n = []
         for i in range(len(Q)):
             if kind == "inverse":
                 s.inverse_into(ws, Q[i], Qd[i], Qdd[i], wec)
+                n.append(int(ws.info[0]))
             else:
                 s.forward_into(ws, Q[i], Qd[i], Tau[i], wec)
-            n.append(int(ws.info[0]))
+                n.append(int(ws.fd_info[0]))
         out[kind] = float(np.median(n))
     return out
 
