@@ -162,18 +162,13 @@ def batch_rounds(s, tr, we, mm, d, n, rounds=7, samples=20000):
 def friction_solves(s, ws, Q, Qd, Qdd, Tau, wec):
     """Median solves per pose of the friction iteration, prepared inverse and forward, over
     the timed samples (``ws.info[0]``, ``ws.fd_info[0]``; 1 = the frictionless solve alone)."""
-    out = {}
-    for kind in ("inverse", "forward"):
-        n = []
-        for i in range(len(Q)):
-            if kind == "inverse":
-                s.inverse_into(ws, Q[i], Qd[i], Qdd[i], wec)
-                n.append(int(ws.info[0]))
-            else:
-                s.forward_into(ws, Q[i], Qd[i], Tau[i], wec)
-                n.append(int(ws.fd_info[0]))
-        out[kind] = float(np.median(n))
-    return out
+    inv, fwd = [], []
+    for i in range(len(Q)):
+        s.inverse_into(ws, Q[i], Qd[i], Qdd[i], wec)
+        inv.append(int(ws.info[0]))
+        s.forward_into(ws, Q[i], Qd[i], Tau[i], wec)
+        fwd.append(int(ws.fd_info[0]))
+    return {"inverse": float(np.median(inv)), "forward": float(np.median(fwd))}
 
 
 def newton_steps(model, tr):

@@ -202,13 +202,14 @@ def test_lowered_joint_lists_are_the_nonzero_cut_coefficients(name):
 
 @pytest.mark.parametrize("name", [*preset_names(), "toy"])
 def test_lowered_friction_lists_are_the_free_directions_each_scalar_enters(name):
-    """fric_i[f, 4:] lists exactly the free directions k whose joint's equations the unit
-    wrench of friction scalar f enters (cmat[j, f] != 0, cmat of the forward kernel built
-    from g_sel - I independently) and on which it can do work (the twist of a sliding
-    direction, (u, 0), has an exactly zero product with a friction moment, (0, d)), in
-    increasing order, with the kernel's coefficient (-1 on the scalar's own joint, else
-    -kappa) equal to cmat, and each k's row among the non-actuated free directions (-1 for an
-    actuated one): the inverse kernel builds its friction map over these lists only."""
+    """The friction incidence cmat is -1 on a scalar's own tree joint, -kappa[j, jf] on the
+    tree joints above its cut joint and 0 elsewhere (the elimination rule, element by
+    element), and fric_i[f, 4:] lists exactly the free directions k whose joint it enters and
+    on which it can do work (the twist of a sliding direction, (u, 0), has an exactly zero
+    product with a friction moment, (0, d)), in increasing order, with the kernel's
+    coefficient (-1 on the scalar's own joint, else -kappa) equal to cmat, and each k's row
+    among the non-actuated free directions (-1 for an actuated one): the inverse kernel
+    builds its friction map over these lists only."""
     from pkmdyn.solver.compiled import forward as cf
     from pkmdyn.solver.compiled import lower
     from toy.slider import MODEL_FILE
@@ -219,6 +220,15 @@ def test_lowered_friction_lists_are_the_free_directions_each_scalar_enters(name)
     assert low.fric_i.shape == (nf, 5 + 2 * nfree)
     free_joint, free_rot, act = low.free_i[:, 0], low.free_i[:, 2], low.free_i[:, 3]
     assert nf > 0
+    tree = low.joint_i[:, 2] != 0
+    for f in range(nf):
+        jf = low.fric_i[f, 0]
+        for j in range(low.nj):
+            if j == jf:
+                want = -1.0 if tree[j] else 0.0
+            else:
+                want = -low.kappa[j, jf] if (tree[j] and not tree[jf]) else 0.0
+            assert cmat[j, f] == want, (f, j)
     for f in range(nf):
         moment = low.fric_i[f, 2] != 0
         want = [

@@ -30,6 +30,7 @@ from ..._jit import njit, prange, view
 from ..._linalg import invert, lu_factor, lu_solve
 from ...errors import ModelError
 from .kernels import _law_pair, _Rget, _vget
+from .lower import friction_incidence
 
 __all__ = [
     "forward_arrays",
@@ -102,22 +103,13 @@ def forward_arrays(
     ModelError
         The model's free directions are not one per unknown (cut multipliers + accelerations).
     """
-    _, nj, nl, nf, nfree, na = (int(x) for x in low.dims[:6])
+    nl, nfree, na = (int(low.dims[i]) for i in (2, 4, 5))
     if nfree != nl + na:
         raise ModelError(
             f"forward dynamics needs one free direction per unknown: {nfree} free directions, "
             f"{nl} cut multipliers + {na} accelerations"
         )
-    is_tree = low.joint_i[:, 2] != 0
-    g_sel = np.zeros((nj, nj))
-    cut = np.flatnonzero(~is_tree)
-    tre = np.flatnonzero(is_tree)
-    g_sel[cut, cut] = 1.0
-    g_sel[np.ix_(tre, cut)] = -low.kappa[np.ix_(tre, cut)]
-    s_sel = np.zeros((nj, nf))
-    s_sel[low.fric_i[:, 0], np.arange(nf)] = 1.0
-    cmat = np.ascontiguousarray((g_sel - np.eye(nj)) @ s_sel)
-    gsel = np.ascontiguousarray(g_sel @ s_sel)
+    cmat, gsel = friction_incidence(low.joint_i[:, 2] != 0, low.kappa, low.fric_i[:, 0])
     fopts = np.array(
         [
             options.atol_qdd,

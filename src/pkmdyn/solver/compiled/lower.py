@@ -310,31 +310,49 @@ def lower(model, options: SolverOptions | None = None, laws=None) -> Lowered:
     )
 
 
+def friction_incidence(is_tree, kappa, s_joint) -> tuple[np.ndarray, np.ndarray]:
+    """How each friction scalar's unit wrench enters the joints (the spanning-tree elimination
+    of :class:`~pkmdyn.solver.tree.TreeLinear`): a cut joint carries its own friction, a tree
+    joint minus that of the cut joints below it (kappa).
+
+    Returns
+    -------
+    cmat : ndarray (nj, nf)
+        Scalar f -> its coefficient in joint j's free-direction equations, (g_sel - I) s_sel:
+        -1 on its own tree joint, -kappa[j, jf] on the tree joints above its cut joint.
+    gsel : ndarray (nj, nf)
+        Scalar f -> its part of joint j's whole wrench, g_sel s_sel.
+    """
+    is_tree = np.asarray(is_tree, bool)
+    nj, nf = is_tree.size, len(s_joint)
+    cut, tre = np.flatnonzero(~is_tree), np.flatnonzero(is_tree)
+    g_sel = np.zeros((nj, nj))
+    g_sel[cut, cut] = 1.0
+    g_sel[np.ix_(tre, cut)] = -np.asarray(kappa)[np.ix_(tre, cut)]
+    s_sel = np.zeros((nj, nf))
+    s_sel[np.asarray(s_joint, int), np.arange(nf)] = 1.0
+    return (
+        np.ascontiguousarray((g_sel - np.eye(nj)) @ s_sel),
+        np.ascontiguousarray(g_sel @ s_sel),
+    )
+
+
 def _friction_free_lists(tr, nf: int, nfree: int) -> np.ndarray:
     """Columns 4: of ``fric_i`` (see :class:`Lowered`): for each friction scalar the free
-    directions its unit wrench enters with a nonzero coefficient (-1 on its own tree joint's,
-    -kappa on those of the tree joints above a cut joint) and on which a moment can do work,
-    and their rows among the non-actuated free directions."""
+    directions k whose joint's equations its unit wrench enters (``cmat`` of
+    :func:`friction_incidence` nonzero) and on which a moment can do work, and their rows among
+    the non-actuated free directions."""
+    cmat, _ = friction_incidence(tr.is_tree, tr.kappa, tr.s_joint)
     out = np.full((nf, 1 + 2 * nfree), -1, np.int64)
     f_joint = np.asarray(tr.f_joint, int).reshape(nfree)
     f_act = np.asarray(tr.f_act, int).reshape(nfree)
     f_rot = np.asarray(tr.f_rot, bool).reshape(nfree)
     row = np.cumsum(f_act < 0) - 1
     for f in range(nf):
-        jf = int(tr.s_joint[f])
-        cut = not tr.is_tree[jf]
-        ks = []
-        for k in range(nfree):
-            j = f_joint[k]
-            if j == jf:
-                nonzero = not cut
-            else:
-                nonzero = cut and bool(tr.is_tree[j]) and tr.kappa[j, jf] != 0.0
-            if nonzero and (f_rot[k] or not tr.s_rot[f]):
-                ks.append(k)
-        out[f, 0] = len(ks)
-        out[f, 1 : 1 + len(ks)] = ks
-        out[f, 1 + nfree : 1 + nfree + len(ks)] = np.where(f_act[ks] < 0, row[ks], -1)
+        ks = np.flatnonzero((cmat[f_joint, f] != 0.0) & (f_rot | (not tr.s_rot[f])))
+        out[f, 0] = ks.size
+        out[f, 1 : 1 + ks.size] = ks
+        out[f, 1 + nfree : 1 + nfree + ks.size] = np.where(f_act[ks] < 0, row[ks], -1)
     return out
 
 
